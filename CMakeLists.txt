@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(sdfray VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SDFRAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SDFRAY_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+option(SDFRAY_TESTS "Build the test suite" ON)
+
+include(cmake/Warnings.cmake)
+include(cmake/Dependencies.cmake)
+
+# ---- the core library: everything but the command line ---------------------------------
+add_library(sdfray_core STATIC
+  src/sdfray/ir/opcodes.cpp
+  src/sdfray/ir/tape.cpp
+  src/sdfray/ir/builder.cpp
+  src/sdfray/eval/point.cpp
+  src/sdfray/eval/gradient.cpp
+  src/sdfray/shapes/registry.cpp
+  src/sdfray/scene/shape.cpp
+  src/sdfray/scene/scene.cpp
+  src/sdfray/scene/lower.cpp
+  src/sdfray/scene/vm_import.cpp
+  src/sdfray/lang/diagnostic.cpp
+  src/sdfray/lang/lexer.cpp
+  src/sdfray/lang/parser.cpp
+  src/sdfray/lang/evaluate.cpp
+  src/sdfray/lang/builtins.cpp
+  src/sdfray/util/bigstack.cpp
+)
+add_library(sdfray::core ALIAS sdfray_core)
+target_include_directories(sdfray_core PUBLIC src)
+target_link_libraries(sdfray_core PUBLIC sdfray_warnings sdfray_deps)
+target_compile_definitions(sdfray_core PUBLIC SDFRAY_VERSION="${PROJECT_VERSION}"
+  SDFRAY_BUILD_TYPE="$<IF:$<BOOL:${SDFRAY_SANITIZE}>,${CMAKE_BUILD_TYPE}+asan+ubsan,${CMAKE_BUILD_TYPE}>")
+
+# ---- the command line ---------------------------------------------------------------------
+add_executable(sdfray
+  apps/sdfray/main.cpp
+  apps/sdfray/cmd_eval.cpp
+  apps/sdfray/cmd_dump.cpp
+  apps/sdfray/common.cpp
+)
+target_link_libraries(sdfray PRIVATE sdfray::core sdfray_cli_deps)
+
+# ---- tests --------------------------------------------------------------------------------
+if(SDFRAY_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/tests/CMakeLists.txt)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,134 @@
+// sdfray eval: distances (and materials, and gradients) at points read from stdin or a file.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "sdfray/eval/gradient.hpp"
+#include "sdfray/eval/point.hpp"
+#include "sdfray/ir/builder.hpp"
+
+namespace sdfray::cli {
+
+namespace {
+
+struct EvalOptions {
+  std::string scene, expr, points;
+  bool gradient = false;
+  float time = 0.f;
+};
+
+std::string g9(float v) {
+  if (v == 0.f) v = 0.f;  // -0 prints as 0
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
+  return buf;
+}
+
+int run_eval(const EvalOptions& o) {
+  if (o.scene.empty() == o.expr.empty())
+    return report_usage("eval takes a SCENE file or -e EXPR (one of the two)");
+  LoadOptions lo;
+  lo.time = o.time;
+  LoadResult r = o.expr.empty() ? load_any(o.scene, lo) : load_shape_expression(o.expr, lo);
+  if (!r) return report(*r.error);
+  const Scene& scene = *r.scene;
+  Tape tape;
+  try {
+    tape = compile(scene);
+  } catch (const TapeTooLarge& e) {
+    Diagnostic d;
+    d.file = scene.source_name;
+    d.message = e.what();
+    return report(d);
+  }
+  std::istream* in = &std::cin;
+  std::ifstream file;
+  std::string points_name = "<stdin>";
+  if (!o.points.empty()) {
+    file.open(o.points);
+    if (!file) {
+      Diagnostic d;
+      d.file = o.points;
+      d.message = "cannot open the points file (missing or unreadable)";
+      d.exit_code = kExitNoInput;
+      return report(d);
+    }
+    in = &file;
+    points_name = o.points;
+  }
+  PointEvaluator pe(tape);
+  GradientEvaluator ge(tape);
+  const int dim = scene.dim;
+  std::string line, out;
+  int line_no = 0;
+  while (std::getline(*in, line)) {
+    ++line_no;
+    for (char& c : line)
+      if (c == ',' || c == '\t' || c == '\r') c = ' ';
+    float v[3] = {0.f, 0.f, 0.f};
+    int n = 0;
+    const char* s = line.c_str();
+    bool bad = false;
+    while (*s) {
+      while (*s == ' ') ++s;
+      if (!*s) break;
+      char* end = nullptr;
+      float x = std::strtof(s, &end);
+      if (end == s || (*end && *end != ' ') || n >= 3) {
+        bad = true;
+        break;
+      }
+      v[n++] = x;
+      s = end;
+    }
+    if (n == 0 && !bad) continue;  // blank line
+    if (bad || n != dim) {
+      Diagnostic d;
+      d.file = points_name;
+      d.line = line_no;
+      d.col = 1;
+      d.length = static_cast<int>(line.size());
+      d.source_line = line;
+      d.message = fmt::format("expected a point of {} numbers ({}) separated by spaces or commas",
+                              dim, dim == 2 ? "x y" : "x y z");
+      std::fputs(out.c_str(), stdout);
+      return report(d);
+    }
+    MaterialSample m;
+    float dist = pe.eval_material(vec3{v[0], v[1], v[2]}, &m);
+    out += g9(dist);
+    out += ' ';
+    out += scene.material_label(m.id);
+    if (o.gradient) {
+      Dual g = ge.eval(vec3{v[0], v[1], v[2]});
+      for (int k = 0; k < dim; ++k) out += ' ' + g9(g.d[k]);
+    }
+    out += '\n';
+    if (out.size() > (1 << 16)) {
+      std::fputs(out.c_str(), stdout);
+      out.clear();
+    }
+  }
+  std::fputs(out.c_str(), stdout);
+  return std::fflush(stdout) == 0 ? kExitOk : kExitCantCreate;
+}
+
+}  // namespace
+
+std::function<int()> add_eval(CLI::App& app) {
+  auto o = std::make_shared<EvalOptions>();
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm); `-` reads a scene from stdin");
+  app.add_option("-e,--expr", o->expr, "A shape expression to evaluate instead of a file");
+  app.add_option("--points", o->points, "Read points from this file instead of stdin");
+  app.add_flag("--gradient", o->gradient, "Append the gradient (automatic differentiation)");
+  app.add_option("--time", o->time, "The value of `t` in the scene (seconds)");
+  return [o] { return run_eval(*o); };
+}
+
+}  // namespace sdfray::cli

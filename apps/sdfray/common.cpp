@@ -1,0 +1,39 @@
+#include "common.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "sdfray/scene/vm_import.hpp"
+
+namespace sdfray::cli {
+
+namespace {
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+}  // namespace
+
+LoadResult load_any(const std::string& path, const LoadOptions& opts) {
+  if (path == "-") {
+    std::stringstream ss;
+    ss << std::cin.rdbuf();
+    return load_scene_text("<stdin>", ss.str(), opts);
+  }
+  if (ends_with(path, ".vm")) return load_vm_file(path);
+  return load_scene_file(path, opts);
+}
+
+int report(const Diagnostic& d) {
+  std::fputs(d.format().c_str(), stderr);
+  return d.exit_code;
+}
+
+int report_usage(const std::string& message) {
+  std::fputs(fmt::format("sdfray: error: {}\n", message).c_str(), stderr);
+  return kExitUsage;
+}
+
+}  // namespace sdfray::cli

@@ -1,0 +1,17 @@
+// Shared by the subcommands: loading any scene format by its extension, and reporting errors
+// with the documented exit codes.
+#pragma once
+
+#include <string>
+
+#include "sdfray/lang/evaluate.hpp"
+
+namespace sdfray::cli {
+
+// Loads a .sdfr, .vm (or .json when supported) file; `-` reads a .sdfr scene from stdin.
+LoadResult load_any(const std::string& path, const LoadOptions& opts);
+// Prints the diagnostic to stderr and returns its exit code.
+int report(const Diagnostic& d);
+int report_usage(const std::string& message);
+
+}  // namespace sdfray::cli

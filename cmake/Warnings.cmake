@@ -1,0 +1,18 @@
+# Warnings and sanitizers as INTERFACE targets, so that flags follow targets, not directories.
+add_library(sdfray_warnings INTERFACE)
+target_compile_options(sdfray_warnings INTERFACE -Wall -Wextra -Wshadow=local -Werror=switch
+  -Wno-missing-field-initializers)
+
+if(SDFRAY_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native SDFRAY_HAS_MARCH_NATIVE)
+  if(SDFRAY_HAS_MARCH_NATIVE)
+    target_compile_options(sdfray_warnings INTERFACE -march=native)
+  endif()
+endif()
+
+if(SDFRAY_SANITIZE)
+  target_compile_options(sdfray_warnings INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(sdfray_warnings INTERFACE -fsanitize=address,undefined)
+endif()

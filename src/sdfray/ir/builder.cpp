@@ -1,0 +1,143 @@
+#include "sdfray/ir/builder.hpp"
+
+#include <bit>
+#include <cmath>
+
+namespace sdfray {
+
+size_t TapeBuilder::KeyHash::operator()(const Key& k) const {
+  size_t h = static_cast<size_t>(k.op);
+  for (uint32_t v : {k.a, k.b, k.c, k.imm_bits}) h = h * 0x9E3779B97F4A7C15ull + v + (h >> 29);
+  return h;
+}
+
+uint32_t TapeBuilder::intern(const Instr& in) {
+  int arity = op_info(in.op).arity;
+  Key key{in.op, arity >= 1 ? in.a : 0, arity >= 2 ? in.b : 0, arity >= 3 ? in.c : 0,
+          std::bit_cast<uint32_t>(in.imm)};
+  auto it = index_.find(key);
+  if (it != index_.end()) return it->second;
+  if (code_.size() >= kMaxInstructions)
+    throw TapeTooLarge("the scene compiles to more than 16,777,216 instructions");
+  Instr stored{in.op, key.a, key.b, key.c, in.imm};
+  code_.push_back(stored);
+  uint32_t id = static_cast<uint32_t>(code_.size() - 1);
+  index_.emplace(key, id);
+  return id;
+}
+
+uint32_t TapeBuilder::var(int axis) {
+  static constexpr Op kVars[3] = {Op::VarX, Op::VarY, Op::VarZ};
+  return intern({kVars[axis]});
+}
+
+uint32_t TapeBuilder::constant(float v) {
+  if (v == 0.f) v = 0.f;  // one zero: -0 and +0 behave alike in every op but division
+  return intern({Op::Const, 0, 0, 0, v});
+}
+
+bool TapeBuilder::is_const(uint32_t id, float* v) const {
+  if (code_[id].op != Op::Const) return false;
+  if (v) *v = code_[id].imm;
+  return true;
+}
+
+uint32_t TapeBuilder::emit(Op op, uint32_t a, uint32_t b, uint32_t c, float imm) {
+  const int arity = op_info(op).arity;
+  if (op == Op::Const) return constant(imm);
+  if (arity == 0) return intern({op});
+
+  // Fold: an instruction whose arguments are all constants is a constant.
+  float ca = 0, cb = 0, cc = 0;
+  bool ka = is_const(a, &ca), kb = arity >= 2 && is_const(b, &cb), kc = arity >= 3 && is_const(c, &cc);
+  if (op != Op::Material && ka && (arity < 2 || kb) && (arity < 3 || kc))
+    return constant(apply_op<float>(op, ca, cb, cc, imm, nullptr));
+
+  // Canonical order for commutative ops: the constant second, else the older value first.
+  if (is_commutative(op) && (ka || (!kb && a > b))) {
+    std::swap(a, b);
+    std::swap(ka, kb);
+    std::swap(ca, cb);
+  }
+
+  // Identities that hold for every float, NaN and infinities included.
+  switch (op) {
+    case Op::Add:
+      if (kb && cb == 0.f) return a;
+      // (x + c1) + c2 -> x + (c1 + c2): lets translations cancel.
+      if (kb && code_[a].op == Op::Add && is_const(code_[a].b, &ca))
+        return emit(Op::Add, code_[a].a, constant(ca + cb));
+      break;
+    case Op::Sub:
+      if (kb) return emit(Op::Add, a, constant(-cb));
+      break;
+    case Op::Mul:
+      if (kb && cb == 1.f) return a;
+      if (kb && cb == -1.f) return emit(Op::Neg, a);
+      if (kb && code_[a].op == Op::Mul && is_const(code_[a].b, &ca))
+        return emit(Op::Mul, code_[a].a, constant(ca * cb));
+      if (a == b) return emit(Op::Square, a);
+      break;
+    case Op::Div:
+      if (kb && cb == 1.f) return a;
+      break;
+    case Op::Neg:
+      if (code_[a].op == Op::Neg) return code_[a].a;
+      break;
+    case Op::Abs:
+      if (code_[a].op == Op::Abs || code_[a].op == Op::Square) return a;
+      if (code_[a].op == Op::Neg) return emit(Op::Abs, code_[a].a);
+      break;
+    case Op::Square:
+      if (code_[a].op == Op::Neg || code_[a].op == Op::Abs) return emit(Op::Square, code_[a].a);
+      break;
+    case Op::Min:
+    case Op::Max:
+      if (a == b) return a;
+      break;
+    case Op::Material:
+      // The inner tag is overridden by the outer one.
+      if (code_[a].op == Op::Material) return emit(Op::Material, code_[a].a, 0, 0, imm);
+      break;
+    default:
+      break;
+  }
+  return intern({op, a, b, c, imm});
+}
+
+Tape TapeBuilder::finish(uint32_t out, int dim) const {
+  // Mark what the output needs, then renumber the live instructions in order.
+  std::vector<uint8_t> live(out + 1, 0);
+  live[out] = 1;
+  for (uint32_t i = out + 1; i-- > 0;) {
+    if (!live[i]) continue;
+    int arity = op_info(code_[i].op).arity;
+    if (arity >= 1) live[code_[i].a] = 1;
+    if (arity >= 2) live[code_[i].b] = 1;
+    if (arity >= 3) live[code_[i].c] = 1;
+  }
+  std::vector<uint32_t> renumber(out + 1, 0);
+  Tape tape;
+  tape.dim = dim;
+  for (uint32_t i = 0; i <= out; ++i) {
+    if (!live[i]) continue;
+    Instr in = code_[i];
+    int arity = op_info(in.op).arity;
+    in.a = arity >= 1 ? renumber[in.a] : 0;
+    in.b = arity >= 2 ? renumber[in.b] : 0;
+    in.c = arity >= 3 ? renumber[in.c] : 0;
+    renumber[i] = static_cast<uint32_t>(tape.code.size());
+    tape.code.push_back(in);
+  }
+  return tape;
+}
+
+Sym sym_op(Op op, const Sym& a, const Sym& b, const Sym& c, float imm) {
+  const int arity = op_info(op).arity;
+  TapeBuilder* builder = a.b ? a.b : (arity >= 2 && b.b ? b.b : (arity >= 3 ? c.b : nullptr));
+  if (!builder) return Sym(apply_op<float>(op, a.c, b.c, c.c, imm, nullptr));
+  auto id = [&](const Sym& s) { return s.b ? s.id : builder->constant(s.c); };
+  return Sym(builder, builder->emit(op, id(a), arity >= 2 ? id(b) : 0, arity >= 3 ? id(c) : 0, imm));
+}
+
+}  // namespace sdfray

@@ -1,0 +1,29 @@
+#include "sdfray/ir/tape.hpp"
+
+#include <fmt/format.h>
+
+namespace sdfray {
+
+std::string Tape::to_text() const {
+  std::string out;
+  for (size_t i = 0; i < code.size(); ++i) {
+    const Instr& in = code[i];
+    const OpInfo& info = op_info(in.op);
+    out += fmt::format("_{:x} {}", i, info.text);
+    if (in.op == Op::Const) out += fmt::format(" {:.9g}", in.imm);
+    if (info.arity >= 1) out += fmt::format(" _{:x}", in.a);
+    if (info.arity >= 2) out += fmt::format(" _{:x}", in.b);
+    if (info.arity >= 3) out += fmt::format(" _{:x}", in.c);
+    if (in.op == Op::Material) out += fmt::format(" {}", static_cast<int>(in.imm));
+    out += '\n';
+  }
+  return out;
+}
+
+size_t Tape::count(Op op) const {
+  size_t n = 0;
+  for (const Instr& in : code) n += in.op == op;
+  return n;
+}
+
+}  // namespace sdfray

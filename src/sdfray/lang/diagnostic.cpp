@@ -1,0 +1,89 @@
+#include "sdfray/lang/diagnostic.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+namespace sdfray {
+
+std::string Diagnostic::format() const {
+  std::string out;
+  if (line > 0)
+    out = fmt::format("{}:{}:{}: error: {}\n", file, line, col, message);
+  else if (!file.empty())
+    out = fmt::format("{}: error: {}\n", file, message);
+  else
+    out = fmt::format("error: {}\n", message);
+  if (line > 0 && !source_line.empty()) {
+    std::string gutter = fmt::format("{:>5}", line);
+    out += fmt::format("{} | {}\n", gutter, source_line);
+    // Tabs in the line keep their width in the caret line.
+    std::string pad;
+    for (int i = 0; i + 1 < col && i < static_cast<int>(source_line.size()); ++i)
+      pad += source_line[i] == '\t' ? '\t' : ' ';
+    int n = std::max(1, length);
+    out += fmt::format("{} | {}^{}\n", std::string(gutter.size(), ' '), pad, std::string(n - 1, '~'));
+  }
+  return out;
+}
+
+SourceFile::SourceFile(std::string name, std::string text)
+    : name_(std::move(name)), text_(std::move(text)) {
+  line_starts_.push_back(0);
+  for (size_t i = 0; i < text_.size(); ++i)
+    if (text_[i] == '\n') line_starts_.push_back(i + 1);
+}
+
+std::string_view SourceFile::line(int n) const {
+  if (n < 1 || n > static_cast<int>(line_starts_.size())) return {};
+  size_t b = line_starts_[n - 1];
+  size_t e = text_.find('\n', b);
+  if (e == std::string::npos) e = text_.size();
+  std::string_view s(text_.data() + b, e - b);
+  if (!s.empty() && s.back() == '\r') s.remove_suffix(1);
+  return s;
+}
+
+void SourceFile::fail(int line_no, int col, int length, std::string message, int exit_code) const {
+  Diagnostic d;
+  d.file = name_;
+  d.line = line_no;
+  d.col = col;
+  d.length = length;
+  d.message = std::move(message);
+  d.source_line = std::string(line(line_no));
+  d.exit_code = exit_code;
+  throw LangError(std::move(d));
+}
+
+int edit_distance(std::string_view a, std::string_view b) {
+  // Optimal string alignment distance: insertions, deletions, substitutions and adjacent
+  // transpositions each cost one.
+  const size_t n = a.size(), m = b.size();
+  std::vector<std::vector<int>> d(n + 1, std::vector<int>(m + 1, 0));
+  for (size_t i = 0; i <= n; ++i) d[i][0] = static_cast<int>(i);
+  for (size_t j = 0; j <= m; ++j) d[0][j] = static_cast<int>(j);
+  for (size_t i = 1; i <= n; ++i)
+    for (size_t j = 1; j <= m; ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
+                          d[i - 1][j - 1] + (a[i - 1] != b[j - 1] ? 1 : 0)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[n][m];
+}
+
+std::string did_you_mean(std::string_view name, const std::vector<std::string>& candidates) {
+  const std::string* best = nullptr;
+  int best_d = 1 << 30;
+  for (const std::string& c : candidates) {
+    int d = edit_distance(name, c);
+    if (d < best_d || (d == best_d && best && c < *best)) best_d = d, best = &c;
+  }
+  // Close means at most a third of the name's letters changed (at least one, at most three).
+  int limit = std::clamp(static_cast<int>(name.size()) / 3, 1, 3);
+  if (best && best_d <= limit && best_d > 0) return fmt::format("; did you mean `{}`?", *best);
+  return "";
+}
+
+}  // namespace sdfray

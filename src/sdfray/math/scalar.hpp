@@ -1,0 +1,63 @@
+// GLSL-named scalar functions over float, with GLSL's semantics (sign(0) = 0, fract, mod).
+// Every number type the shapes are written over (float, Dual, Sym, ...) provides the same set,
+// so that one formula text serves every evaluator.
+#pragma once
+
+#include <cmath>
+#include <limits>
+
+#if defined(__CUDACC__)
+#define SDFRAY_HD __host__ __device__
+#else
+#define SDFRAY_HD
+#endif
+
+namespace sdfray {
+
+constexpr float kPi = 3.14159265358979323846f;
+constexpr float kTau = 6.28318530717958647692f;
+
+// min and max propagate NaN: a field that is NaN anywhere stays visibly NaN.
+SDFRAY_HD inline float min(float a, float b) {
+  return (a != a || b != b) ? std::numeric_limits<float>::quiet_NaN() : (b < a ? b : a);
+}
+SDFRAY_HD inline float max(float a, float b) {
+  return (a != a || b != b) ? std::numeric_limits<float>::quiet_NaN() : (b > a ? b : a);
+}
+SDFRAY_HD inline float abs(float a) { return std::fabs(a); }
+SDFRAY_HD inline float sqrt(float a) { return std::sqrt(a); }
+SDFRAY_HD inline float square(float a) { return a * a; }
+SDFRAY_HD inline float sin(float a) { return std::sin(a); }
+SDFRAY_HD inline float cos(float a) { return std::cos(a); }
+SDFRAY_HD inline float tan(float a) { return std::tan(a); }
+SDFRAY_HD inline float asin(float a) { return std::asin(a); }
+SDFRAY_HD inline float acos(float a) { return std::acos(a); }
+SDFRAY_HD inline float atan(float a) { return std::atan(a); }
+SDFRAY_HD inline float atan2(float y, float x) { return std::atan2(y, x); }
+SDFRAY_HD inline float exp(float a) { return std::exp(a); }
+SDFRAY_HD inline float log(float a) { return std::log(a); }
+SDFRAY_HD inline float pow(float a, float b) { return std::pow(a, b); }
+SDFRAY_HD inline float floor(float a) { return std::floor(a); }
+SDFRAY_HD inline float fract(float a) { return a - std::floor(a); }
+SDFRAY_HD inline float mod(float a, float b) { return a - b * std::floor(a / b); }
+SDFRAY_HD inline float sign(float a) { return a > 0.f ? 1.f : (a < 0.f ? -1.f : a); }
+// a * b + c with one rounding: dot products and lengths are computed with it.
+SDFRAY_HD inline float fma(float a, float b, float c) { return std::fma(a, b, c); }
+SDFRAY_HD inline float clamp(float x, float lo, float hi) { return min(max(x, lo), hi); }
+SDFRAY_HD inline float mix(float a, float b, float t) { return a + (b - a) * t; }
+SDFRAY_HD inline float radians(float deg) { return deg * (kPi / 180.f); }
+// Comparisons yield 1 or 0, as numbers, so that they can flow through a tape.
+SDFRAY_HD inline float less(float a, float b) { return a < b ? 1.f : 0.f; }
+SDFRAY_HD inline float less_equal(float a, float b) { return a <= b ? 1.f : 0.f; }
+SDFRAY_HD inline float equal(float a, float b) { return a == b ? 1.f : 0.f; }
+SDFRAY_HD inline float select(float c, float a, float b) { return c != 0.f ? a : b; }
+
+// Quilez's quadratic polynomial smooth minimum, classic form (LANGUAGE.md):
+// h = max(k - |a - b|, 0) / k; min(a, b) - h * h * k / 4.  k <= 0 is the sharp minimum.
+SDFRAY_HD inline float smooth_min(float a, float b, float k) {
+  if (!(k > 0.f)) return min(a, b);
+  float h = max(k - abs(a - b), 0.f) / k;
+  return min(a, b) - h * h * k * 0.25f;
+}
+
+}  // namespace sdfray

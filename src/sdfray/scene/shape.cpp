@@ -1,0 +1,349 @@
+#include "sdfray/scene/shape.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace sdfray {
+
+std::string_view node_kind_name(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::Primitive: return "primitive";
+    case NodeKind::Union: return "union";
+    case NodeKind::Intersection: return "intersection";
+    case NodeKind::Difference: return "difference";
+    case NodeKind::Xor: return "xor";
+    case NodeKind::SmoothUnion: return "smooth_union";
+    case NodeKind::SmoothIntersection: return "smooth_intersection";
+    case NodeKind::SmoothDifference: return "smooth_difference";
+    case NodeKind::Translate: return "translate";
+    case NodeKind::Transform: return "rotate";
+    case NodeKind::Scale: return "scale";
+    case NodeKind::ScaleAxes: return "scale";
+    case NodeKind::Mirror: return "mirror";
+    case NodeKind::Reflect: return "reflect";
+    case NodeKind::Twist: return "twist";
+    case NodeKind::Bend: return "bend";
+    case NodeKind::Round: return "round";
+    case NodeKind::Onion: return "onion";
+    case NodeKind::Elongate: return "elongate";
+    case NodeKind::Repeat: return "repeat";
+    case NodeKind::RepeatLimited: return "repeat";
+    case NodeKind::RepeatPolar: return "repeat_polar";
+    case NodeKind::Extrude: return "extrude";
+    case NodeKind::Revolve: return "revolve";
+    case NodeKind::Material: return "material";
+    case NodeKind::Field: return "field";
+    case NodeKind::Warp: return "warp";
+    case NodeKind::Displace: return "displace";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr float kUnknownLipschitz = -1.f;
+
+float max_child_lipschitz(const std::vector<ShapePtr>& children) {
+  float l = 0.f;
+  for (const ShapePtr& c : children) {
+    if (c->lipschitz < 0.f) return kUnknownLipschitz;
+    l = std::max(l, c->lipschitz);
+  }
+  return l;
+}
+
+}  // namespace
+
+ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, SourceLoc loc) {
+  auto s = std::make_shared<Shape>();
+  s->kind = NodeKind::Primitive;
+  s->dim = def->dim;
+  s->prim = def;
+  s->params = std::move(params);
+  s->lipschitz = def->lipschitz;
+  s->exact = def->exact;
+  s->loc = loc;
+  return s;
+}
+
+ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<float> params,
+                   SourceLoc loc) {
+  auto s = std::make_shared<Shape>();
+  s->kind = kind;
+  s->params = std::move(params);
+  s->loc = loc;
+  s->dim = children.empty() ? 3 : children[0]->dim;
+  const float lc = max_child_lipschitz(children);
+  const bool child_exact = !children.empty() && children[0]->exact;
+  s->lipschitz = lc;
+  s->exact = false;
+  switch (kind) {
+    case NodeKind::Translate:
+    case NodeKind::Transform:
+    case NodeKind::Reflect:
+    case NodeKind::Scale:
+    case NodeKind::Round:
+    case NodeKind::Onion:
+    case NodeKind::Material:
+      s->exact = child_exact;
+      break;
+    case NodeKind::Revolve:
+    case NodeKind::Extrude:
+      s->dim = 3;
+      s->exact = child_exact;
+      if (lc >= 0.f) s->lipschitz = std::max(lc, 1.f);
+      break;
+    case NodeKind::ScaleAxes: {
+      float lo = std::min({s->params[0], s->params[1], s->params[2]});
+      float hi = std::max({s->params[0], s->params[1], s->params[2]});
+      if (s->dim == 2) {
+        lo = std::min(s->params[0], s->params[1]);
+        hi = std::max(s->params[0], s->params[1]);
+      }
+      if (lc >= 0.f) s->lipschitz = lc * hi / lo;
+      break;
+    }
+    case NodeKind::Twist:
+    case NodeKind::Bend:
+      // Composed from the shape's extent in the Lipschitz tracking pass; unknown here.
+      s->lipschitz = kUnknownLipschitz;
+      break;
+    default:
+      break;
+  }
+  s->children = std::move(children);
+  return s;
+}
+
+ShapePtr make_material(ShapePtr child, int material, SourceLoc loc) {
+  auto s = std::const_pointer_cast<Shape>(make_node(NodeKind::Material, {std::move(child)}, {}, loc));
+  s->material = material;
+  return s;
+}
+
+ShapePtr make_field(int dim, ExprPtr e, float lipschitz, bool declared, SourceLoc loc) {
+  auto s = std::make_shared<Shape>();
+  s->kind = NodeKind::Field;
+  s->dim = dim;
+  s->expr[0] = std::move(e);
+  s->lipschitz = declared ? lipschitz : kUnknownLipschitz;
+  s->exact = false;
+  s->loc = loc;
+  return s;
+}
+
+ShapePtr make_warp(ShapePtr child, ExprPtr x, ExprPtr y, ExprPtr z, float lipschitz,
+                   SourceLoc loc) {
+  auto s = std::const_pointer_cast<Shape>(make_node(NodeKind::Warp, {std::move(child)}, {}, loc));
+  s->expr[0] = std::move(x);
+  s->expr[1] = std::move(y);
+  s->expr[2] = std::move(z);
+  s->lipschitz = lipschitz;
+  return s;
+}
+
+ShapePtr make_displace(ShapePtr child, ExprPtr e, float lipschitz, SourceLoc loc) {
+  auto s =
+      std::const_pointer_cast<Shape>(make_node(NodeKind::Displace, {std::move(child)}, {}, loc));
+  s->expr[0] = std::move(e);
+  s->lipschitz = lipschitz;
+  return s;
+}
+
+namespace {
+
+template <class T>
+T tag_material(const T& v, int) {
+  return v;
+}
+template <>
+Sym tag_material<Sym>(const Sym& v, int id) {
+  return v.is_const() ? v : sym_op(Op::Material, v, Sym(), Sym(), static_cast<float>(id));
+}
+
+// Evaluates a lambda's expression DAG at p, each shared subexpression once.
+template <class T>
+struct ExprEval {
+  const vec<3, T>& p;
+  std::unordered_map<const Expr*, T> memo;
+  T operator()(const Expr* e) {
+    if (!e) return T(0.f);
+    auto it = memo.find(e);
+    if (it != memo.end()) return it->second;
+    const int arity = op_info(e->op).arity;
+    T a = arity >= 1 ? (*this)(e->a.get()) : T(0.f);
+    T b = arity >= 2 ? (*this)(e->b.get()) : T(0.f);
+    T c = arity >= 3 ? (*this)(e->c.get()) : T(0.f);
+    const T point[3] = {p.x, p.y, p.z};
+    T r = apply_op<T>(e->op, a, b, c, e->imm, point);
+    memo.emplace(e, r);
+    return r;
+  }
+};
+
+template <class T>
+vec<3, T> v3(const float* a) {
+  return {T(a[0]), T(a[1]), T(a[2])};
+}
+
+// Rounds to the nearest integer, halves away from... up (floor(x + 0.5)), as GLSL's round
+// is implementation-defined at halves.
+template <class T>
+T round_half_up(const T& x) {
+  return floor(x + T(0.5f));
+}
+
+}  // namespace
+
+template <class T>
+T eval_shape(const Shape& s, const vec<3, T>& p) {
+  const float* a = s.params.data();
+  const auto& ch = s.children;
+  const T zero(0.f);
+  switch (s.kind) {
+    case NodeKind::Primitive:
+      return s.prim->eval<T>(p, a);
+    case NodeKind::Union: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = min(d, eval_shape(*ch[i], p));
+      return d;
+    }
+    case NodeKind::Intersection: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = max(d, eval_shape(*ch[i], p));
+      return d;
+    }
+    case NodeKind::Difference: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = max(d, -eval_shape(*ch[i], p));
+      return d;
+    }
+    case NodeKind::Xor: {
+      T f = eval_shape(*ch[0], p), g = eval_shape(*ch[1], p);
+      return max(min(f, g), -max(f, g));
+    }
+    case NodeKind::SmoothUnion: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min(d, eval_shape(*ch[i], p), T(a[0]));
+      return d;
+    }
+    case NodeKind::SmoothIntersection: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i)
+        d = -smooth_min(-d, -eval_shape(*ch[i], p), T(a[0]));
+      return d;
+    }
+    case NodeKind::SmoothDifference: {
+      T d = eval_shape(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min(-d, eval_shape(*ch[i], p), T(a[0]));
+      return d;
+    }
+    case NodeKind::Translate:
+      return eval_shape(*ch[0], p - v3<T>(a));
+    case NodeKind::Transform: {
+      vec<3, T> q{T(a[0]) * p.x + T(a[1]) * p.y + T(a[2]) * p.z,
+                  T(a[3]) * p.x + T(a[4]) * p.y + T(a[5]) * p.z,
+                  T(a[6]) * p.x + T(a[7]) * p.y + T(a[8]) * p.z};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Scale:
+      return eval_shape(*ch[0], p * T(1.f / a[0])) * T(a[0]);
+    case NodeKind::ScaleAxes: {
+      vec<3, T> q{p.x * T(1.f / a[0]), p.y * T(1.f / a[1]), p.z * T(1.f / a[2])};
+      float smin = s.dim == 2 ? std::min(a[0], a[1]) : std::min({a[0], a[1], a[2]});
+      return eval_shape(*ch[0], q) * T(smin);
+    }
+    case NodeKind::Mirror: {
+      vec<3, T> n = v3<T>(a);
+      return eval_shape(*ch[0], p - n * (T(2.f) * min(dot(p, n), zero)));
+    }
+    case NodeKind::Reflect: {
+      vec<3, T> n = v3<T>(a);
+      return eval_shape(*ch[0], p - n * (T(2.f) * (dot(p, n) + T(a[3]))));
+    }
+    case NodeKind::Twist: {
+      // Turn the cross-section at height y by +k y: rotate the point by -k y about y.
+      T ang = -T(a[0]) * p.y;
+      T c = cos(ang), sn = sin(ang);
+      vec<3, T> q{c * p.x + sn * p.z, p.y, -sn * p.x + c * p.z};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Bend: {
+      T ang = T(a[0]) * p.x;
+      T c = cos(ang), sn = sin(ang);
+      vec<3, T> q{c * p.x - sn * p.y, sn * p.x + c * p.y, p.z};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Round:
+      return eval_shape(*ch[0], p) - T(a[0]);
+    case NodeKind::Onion:
+      return abs(eval_shape(*ch[0], p)) - T(a[0]);
+    case NodeKind::Elongate: {
+      vec<3, T> h = v3<T>(a);
+      return eval_shape(*ch[0], p - clamp(p, -h, h));
+    }
+    case NodeKind::Repeat:
+    case NodeKind::RepeatLimited: {
+      vec<3, T> q = p;
+      for (int i = 0; i < 3; ++i) {
+        if (a[i] == 0.f) continue;
+        T cell = round_half_up(p[i] * T(1.f / a[i]));
+        if (s.kind == NodeKind::RepeatLimited) cell = clamp(cell, T(-a[3 + i]), T(a[3 + i]));
+        q[i] = p[i] - T(a[i]) * cell;
+      }
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::RepeatPolar: {
+      // About the z axis in 2D (the xy plane), about y in 3D (the xz plane).
+      const float sector = kTau / a[0];
+      const bool planar = s.dim == 2;
+      T u = planar ? p.x : p.x, v = planar ? p.y : p.z;
+      T r = sqrt(u * u + v * v);
+      T ang = mod(atan2(v, u) + T(0.5f * sector), T(sector)) - T(0.5f * sector);
+      T nu = r * cos(ang), nv = r * sin(ang);
+      vec<3, T> q = planar ? vec<3, T>{nu, nv, p.z} : vec<3, T>{nu, p.y, nv};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Extrude: {
+      T d = eval_shape(*ch[0], vec<3, T>{p.x, p.y, zero});
+      vec<2, T> w{d, abs(p.z) - T(a[0])};
+      return min(max(w.x, w.y), zero) + length(max(w, zero));
+    }
+    case NodeKind::Revolve: {
+      vec<3, T> q{length(xz(p)) - T(a[0]), p.y, zero};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Material:
+      return tag_material(eval_shape(*ch[0], p), s.material);
+    case NodeKind::Field:
+      return ExprEval<T>{p, {}}(s.expr[0].get());
+    case NodeKind::Warp: {
+      ExprEval<T> ev{p, {}};
+      vec<3, T> q{ev(s.expr[0].get()), ev(s.expr[1].get()), s.expr[2] ? ev(s.expr[2].get()) : zero};
+      return eval_shape(*ch[0], q);
+    }
+    case NodeKind::Displace:
+      return eval_shape(*ch[0], p) + ExprEval<T>{p, {}}(s.expr[0].get());
+  }
+  return zero;
+}
+
+template float eval_shape<float>(const Shape&, const vec<3, float>&);
+template Dual eval_shape<Dual>(const Shape&, const vec<3, Dual>&);
+template Sym eval_shape<Sym>(const Shape&, const vec<3, Sym>&);
+
+size_t shape_node_count(const Shape& root) {
+  std::unordered_set<const Shape*> seen;
+  std::vector<const Shape*> stack{&root};
+  while (!stack.empty()) {
+    const Shape* s = stack.back();
+    stack.pop_back();
+    if (!seen.insert(s).second) continue;
+    for (const ShapePtr& c : s->children) stack.push_back(c.get());
+  }
+  return seen.size();
+}
+
+}  // namespace sdfray

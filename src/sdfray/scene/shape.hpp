@@ -1,0 +1,95 @@
+// The shape graph: what a scene's `scene = ...` denotes. Nodes are immutable and shared;
+// each knows its dimension, its parameters and its Lipschitz bound. eval_shape<T> (below)
+// evaluates the graph directly over any number type: over float it is the direct reference
+// evaluation, over Sym it lowers the graph to a tape (scene/lower.hpp).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sdfray/ir/opcodes.hpp"
+#include "sdfray/shapes/registry.hpp"
+
+namespace sdfray {
+
+struct SourceLoc {
+  int line = 0, col = 0;
+};
+
+// An expression of a custom field, warp or displacement, over the point `p` of its lambda
+// (VarX/VarY/VarZ are p's components). Built by the language from `p => ...`.
+struct Expr {
+  Op op = Op::Const;
+  float imm = 0.f;
+  std::shared_ptr<const Expr> a, b, c;
+};
+using ExprPtr = std::shared_ptr<const Expr>;
+
+enum class NodeKind {
+  Primitive,
+  Union,
+  Intersection,
+  Difference,
+  Xor,
+  SmoothUnion,         // params: k
+  SmoothIntersection,  // params: k
+  SmoothDifference,    // params: k
+  Translate,           // params: t (3)
+  Transform,           // params: 3x3 object_from_world, row-major (rotations)
+  Scale,               // params: s (uniform)
+  ScaleAxes,           // params: sx, sy, sz (a bound: the distance times min(s))
+  Mirror,              // params: unit n (3): the half-space n.p >= 0 and its image
+  Reflect,             // params: unit n (3), h: the image across n.p + h = 0
+  Twist,               // params: k
+  Bend,                // params: k
+  Round,               // params: r
+  Onion,               // params: t
+  Elongate,            // params: h (3)
+  Repeat,              // params: period (3); 0 leaves an axis alone
+  RepeatLimited,       // params: period (3), count (3)
+  RepeatPolar,         // params: n
+  Extrude,             // params: h
+  Revolve,             // params: offset
+  Material,            // material id
+  Field,               // expr[0]
+  Warp,                // expr[0..2]: the new point
+  Displace,            // expr[0]: added to the distance
+};
+
+struct Shape;
+using ShapePtr = std::shared_ptr<const Shape>;
+
+struct Shape {
+  NodeKind kind = NodeKind::Primitive;
+  int dim = 3;
+  const PrimitiveDef* prim = nullptr;
+  std::vector<float> params;
+  std::vector<ShapePtr> children;
+  int material = 0;
+  ExprPtr expr[3];
+  float lipschitz = 1.f;  // declared or composed bound of this node
+  bool exact = true;      // the node is an exact distance (as far as is known)
+  SourceLoc loc;
+};
+
+std::string_view node_kind_name(NodeKind kind);
+
+// Constructors that fill in the bookkeeping (dimension, Lipschitz bound, exactness).
+ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, SourceLoc loc = {});
+ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<float> params = {},
+                   SourceLoc loc = {});
+ShapePtr make_material(ShapePtr child, int material, SourceLoc loc = {});
+ShapePtr make_field(int dim, ExprPtr e, float lipschitz, bool declared, SourceLoc loc = {});
+ShapePtr make_warp(ShapePtr child, ExprPtr x, ExprPtr y, ExprPtr z, float lipschitz,
+                   SourceLoc loc = {});
+ShapePtr make_displace(ShapePtr child, ExprPtr e, float lipschitz, SourceLoc loc = {});
+
+// Direct evaluation, instantiated for float, Dual and Sym (shape.cpp).
+template <class T>
+T eval_shape(const Shape& s, const vec<3, T>& p);
+
+// Number of nodes reachable (shared nodes counted once) and depth of the graph.
+size_t shape_node_count(const Shape& s);
+
+}  // namespace sdfray

@@ -1,0 +1,87 @@
+#include "sdfray/shapes/registry.hpp"
+
+#include "sdfray/shapes/primitives.hpp"
+
+namespace sdfray {
+
+int param_width(ParamType t) {
+  switch (t) {
+    case ParamType::Number: return 1;
+    case ParamType::Vec2: return 2;
+    case ParamType::Vec3: return 3;
+  }
+  return 1;
+}
+
+std::string_view param_type_name(ParamType t) {
+  switch (t) {
+    case ParamType::Number: return "number";
+    case ParamType::Vec2: return "vec2";
+    case ParamType::Vec3: return "vec3";
+  }
+  return "?";
+}
+
+int PrimitiveDef::param_floats() const {
+  int n = 0;
+  for (const ParamSpec& p : params) n += param_width(p.type);
+  return n;
+}
+
+std::string PrimitiveDef::signature() const {
+  std::string s(name);
+  s += '(';
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (i) s += ", ";
+    s += params[i].name;
+    s += ": ";
+    s += param_type_name(params[i].type);
+  }
+  return s + ')';
+}
+
+namespace {
+
+#define SDFRAY_PRIM(S) &prim::S::f<float>, &prim::S::f<Dual>, &prim::S::f<Sym>
+
+using P = ParamType;
+
+const std::vector<PrimitiveDef>& table() {
+  static const std::vector<PrimitiveDef> defs = {
+      {"circle", 2, {{"r", P::Number, "radius"}}, true, 1.f, "disc of radius r",
+       SDFRAY_PRIM(Circle)},
+      {"box", 2, {{"b", P::Vec2, "half-size"}}, true, 1.f, "rectangle of half-size b",
+       SDFRAY_PRIM(Box2)},
+      {"segment", 2, {{"a", P::Vec2, "end point"}, {"b", P::Vec2, "end point"}}, true, 1.f,
+       "line segment from a to b", SDFRAY_PRIM(Segment2)},
+      {"sphere", 3, {{"r", P::Number, "radius"}}, true, 1.f, "sphere of radius r",
+       SDFRAY_PRIM(Sphere)},
+      {"box", 3, {{"b", P::Vec3, "half-size"}}, true, 1.f, "box of half-size b",
+       SDFRAY_PRIM(Box3)},
+      {"plane", 3, {{"n", P::Vec3, "normal"}, {"h", P::Number, "offset", true, {0, 0, 0}}}, true,
+       1.f, "half-space dot(p, n) + h < 0", SDFRAY_PRIM(Plane)},
+      {"segment", 3, {{"a", P::Vec3, "end point"}, {"b", P::Vec3, "end point"}}, true, 1.f,
+       "line segment from a to b", SDFRAY_PRIM(Segment3)},
+      {"capsule", 3,
+       {{"a", P::Vec3, "end point"}, {"b", P::Vec3, "end point"}, {"r", P::Number, "radius"}},
+       true, 1.f, "segment from a to b thickened by r", SDFRAY_PRIM(Capsule)},
+      {"torus", 3, {{"R", P::Number, "major radius"}, {"r", P::Number, "minor radius"}}, true,
+       1.f, "torus about the y axis", SDFRAY_PRIM(Torus)},
+      {"cylinder", 3, {{"r", P::Number, "radius"}}, true, 1.f, "infinite cylinder along y",
+       SDFRAY_PRIM(Cylinder)},
+  };
+  return defs;
+}
+
+}  // namespace
+
+std::span<const PrimitiveDef> primitives() { return table(); }
+
+std::vector<const PrimitiveDef*> find_primitives(std::string_view name) {
+  std::vector<const PrimitiveDef*> out;
+  for (const PrimitiveDef& d : table())
+    if (d.name == name) out.push_back(&d);
+  return out;
+}
+
+}  // namespace sdfray
