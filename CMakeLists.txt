@@ -34,6 +34,9 @@ add_library(sdfray_core STATIC
   src/sdfray/lang/evaluate.cpp
   src/sdfray/lang/builtins.cpp
   src/sdfray/util/bigstack.cpp
+  src/sdfray/eval/batch.cpp
+  src/sdfray/render/render.cpp
+  src/sdfray/io/image.cpp
 )
 add_library(sdfray::core ALIAS sdfray_core)
 target_include_directories(sdfray_core PUBLIC src)
@@ -46,6 +49,7 @@ add_executable(sdfray
   apps/sdfray/main.cpp
   apps/sdfray/cmd_eval.cpp
   apps/sdfray/cmd_dump.cpp
+  apps/sdfray/cmd_render.cpp
   apps/sdfray/common.cpp
 )
 target_link_libraries(sdfray PRIVATE sdfray::core sdfray_cli_deps)

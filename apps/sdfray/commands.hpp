@@ -9,6 +9,7 @@ namespace sdfray::cli {
 // Each returns the function that runs the subcommand once the command line is parsed.
 std::function<int()> add_eval(CLI::App& app);
 std::function<int()> add_dump(CLI::App& app);
+std::function<int()> add_render(CLI::App& app);
 
 
 }  // namespace sdfray::cli

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
     runners[s] = add(*s);
   };
 
+  sub("render", "Sphere-trace a scene to an image", sdfray::cli::add_render);
   sub("eval", "Print the field's distance (and material) at points", sdfray::cli::add_eval);
   sub("dump", "Print what a scene compiles to (--tape or --tree)", sdfray::cli::add_dump);
   try {

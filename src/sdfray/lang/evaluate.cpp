@@ -703,6 +703,12 @@ Scene Evaluator::run(const Program& prog) {
   return std::move(scene_);
 }
 
+Scene Evaluator::override_setting(Scene scene, const Stmt& block) {
+  scene_ = std::move(scene);
+  apply_block(block, globals_);
+  return std::move(scene_);
+}
+
 Scene Evaluator::run_expression(const Ast& expr) {
   Value v = eval(expr, globals_);
   if (v.type != VType::Shape) fail(expr.loc, fmt::format("the expression must be a shape, got {}", type_phrase(v)));
@@ -778,6 +784,37 @@ LoadResult load_scene_file(const std::string& path, const LoadOptions& opts) {
     return r;
   }
   return load_scene_text(path, text, opts);
+}
+
+std::optional<Diagnostic> apply_setting(Scene& scene, const std::string& key, const std::string& value) {
+  // The override is read as the one-setting block `render { key: value }` (or camera, view),
+  // so that it is checked exactly as in a file.
+  const char* blocks[] = {"render", "camera", "view"};
+  std::optional<Diagnostic> first_error;
+  for (const char* block : blocks) {
+    std::string text = fmt::format("{} {{ {}: {} }}", block, key, value);
+    SourceFile src(fmt::format("--set {}={}", key, value), text);
+    LoadResult r = guarded(src, [&] {
+      Program prog = parse_program(src);
+      if (prog.stmts.size() != 1 || prog.stmts[0].fields.size() != 1)
+        src.fail(1, 1, 1, fmt::format("`--set {}={}` must be one setting", key, value));
+      lang::Evaluator ev(src, {});
+      return ev.override_setting(scene, prog.stmts[0]);
+    });
+    if (r.scene) {
+      scene = std::move(*r.scene);
+      return std::nullopt;
+    }
+    if (r.error->message.rfind("unknown setting", 0) != 0) return r.error;
+  }
+  Diagnostic d;
+  d.file = "--set";
+  std::vector<std::string> all = {"width", "height", "epsilon", "max_distance", "max_steps", "relaxation", "hit",
+                                  "normals", "normal_h", "shadows", "shadow_push", "shadow_softness", "background",
+                                  "samples", "gamma", "style", "march", "eye", "target", "up", "fov", "center", "size"};
+  d.message = fmt::format("unknown setting `{}`{}", key, did_you_mean(key, all));
+  d.exit_code = kExitUsage;
+  return d;
 }
 
 }  // namespace sdfray

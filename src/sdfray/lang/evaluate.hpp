@@ -34,4 +34,9 @@ LoadResult load_scene_text(const std::string& name, const std::string& text,
 // A shape expression alone (`sdfray eval -e "torus(1, 0.25)"`): a scene with every default.
 LoadResult load_shape_expression(const std::string& expr, const LoadOptions& opts = {});
 
+// Overrides one render, camera or view setting of a loaded scene (`render --set key=value`),
+// with the same validation as in a file. `value` is an expression of the language.
+// Returns the error; an unknown key has exit code 64 (bad usage).
+std::optional<Diagnostic> apply_setting(Scene& scene, const std::string& key, const std::string& value);
+
 }  // namespace sdfray

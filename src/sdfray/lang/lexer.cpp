@@ -127,7 +127,8 @@ std::vector<Token> lex(const SourceFile& src) {
         std::string shown = (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) >= 127)
                                 ? fmt::format("\\x{:02x}", static_cast<unsigned char>(c))
                                 : std::string(1, c);
-        src.fail(line, col, 1, fmt::format("unexpected character `{}`", shown));
+        src.fail(line, col, 1, fmt::format("unexpected character `{}`{}", shown,
+                                           c == '#' ? " (comments start with `//`)" : ""));
       }
       t.kind = Tok::Punct;
       t.text.assign(1, c);

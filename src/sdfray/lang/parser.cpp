@@ -8,20 +8,20 @@ namespace sdfray {
 
 namespace {
 
-std::string describe(const Token& t) {
+std::string describe(const Token& t, bool lone = false) {
   switch (t.kind) {
     case Tok::Number: return fmt::format("the number `{}`", t.text);
     case Tok::String: return fmt::format("the string \"{}\"", t.text);
     case Tok::Ident: return fmt::format("`{}`", t.text);
     case Tok::Punct: return fmt::format("`{}`", t.text);
-    case Tok::End: return "the end of the file";
+    case Tok::End: return lone ? "the end of the expression" : "the end of the file";
   }
   return "?";
 }
 
 class Parser {
  public:
-  Parser(const SourceFile& src) : src_(src), toks_(lex(src)) {}
+  Parser(const SourceFile& src, bool lone = false) : src_(src), toks_(lex(src)), lone_(lone) {}
 
   Program program() {
     Program prog;
@@ -32,13 +32,14 @@ class Parser {
 
   AstPtr lone_expression() {
     AstPtr e = expr();
-    if (peek().kind != Tok::End) fail(peek(), fmt::format("expected the end of the expression, got {}", describe(peek())));
+    if (peek().kind != Tok::End) fail(peek(), fmt::format("expected the end of the expression, got {}", describe(peek(), lone_)));
     return e;
   }
 
  private:
   const SourceFile& src_;
   std::vector<Token> toks_;
+  bool lone_ = false;  // a lone expression (`eval -e`), not a file
   size_t pos_ = 0;
   int nesting_ = 0;
 
@@ -58,14 +59,31 @@ class Parser {
   [[noreturn]] void fail_at(const Loc& l, std::string msg) const {
     src_.fail(l.line, l.col, l.length, std::move(msg));
   }
+  // A missing token is reported where it belongs: just after the previous token when the
+  // next one is on a later line (`let r = 1` then `scene = ...` on the next line), else at
+  // the next token.
+  [[noreturn]] void fail_missing(std::string msg) const {
+    const Token& t = peek();
+    if (pos_ > 0) {
+      const Token& prev = toks_[pos_ - 1];
+      if (t.kind == Tok::End || t.loc.line > prev.loc.line)
+        src_.fail(prev.loc.line, prev.loc.col + prev.loc.length, 1, std::move(msg));
+    }
+    fail(t, std::move(msg));
+  }
   const Token& expect(std::string_view punct, std::string_view context) {
     if (!is(punct))
-      fail(peek(), fmt::format("expected `{}` {}, got {}", punct, context, describe(peek())));
+      fail_missing(fmt::format("expected `{}` {}, got {}", punct, context, describe(peek(), lone_)));
     return next();
   }
   std::string expect_ident(std::string_view what) {
-    if (peek().kind != Tok::Ident) fail(peek(), fmt::format("expected {}, got {}", what, describe(peek())));
+    if (peek().kind != Tok::Ident) fail(peek(), fmt::format("expected {}, got {}", what, describe(peek(), lone_)));
     return next().text;
+  }
+
+  static std::string nesting_message() {
+    return fmt::format("expression nested too deeply (more than {} levels): split it into "
+                       "parts with `let`", kMaxNesting);
   }
 
   AstPtr node(AstKind kind, Loc loc) {
@@ -81,7 +99,7 @@ class Parser {
     for (const Arg& a : n->args) d = std::max(d, a.value->depth);
     n->depth = d + 1;
     if (n->depth > kMaxNesting)
-      fail_at(n->loc, fmt::format("expression nested too deeply (more than {} levels)", kMaxNesting));
+      fail_at(n->loc, nesting_message());
     return n;
   }
 
@@ -90,7 +108,7 @@ class Parser {
     if (t.kind != Tok::Ident)
       fail(t, fmt::format("expected a statement (`scene = ...;`, `let`, `fn`, `render`, `camera`, "
                           "`view`, `ambient`, `light` or `material`), got {}",
-                          describe(t)));
+                          describe(t, lone_)));
     Stmt s;
     s.loc = t.loc;
     const std::string kw = t.text;
@@ -156,13 +174,23 @@ class Parser {
       expect(";", "after the scene's shape");
       return s;
     }
+    if (is("=", 1) && !did_you_mean(kw, {"scene"}).empty())
+      fail(t, fmt::format("unknown statement `{}`; did you mean `scene`?", kw));
+    if (is("(", 1))
+      fail(t, fmt::format("`{}(...)` on its own is not a statement: write `scene = {}(...);` for "
+                          "the shape to render, or `let name = {}(...);` to bind it",
+                          kw, kw, kw));
     if (is("=", 1))
       fail(t, fmt::format("`{} = ...` is not a statement: write `let {} = ...;` to bind a name, or "
                           "`scene = ...;` for the shape to render",
                           kw, kw));
-    fail(t, fmt::format("unknown statement `{}`{}", kw,
-                        did_you_mean(kw, {"scene", "let", "fn", "render", "camera", "view",
-                                          "ambient", "light", "material"})));
+    const std::vector<std::string> keywords = {"scene", "let",   "fn",    "render",  "camera",
+                                               "view",  "ambient", "light", "material"};
+    std::string hint = did_you_mean(kw, keywords);
+    if (hint.empty())
+      hint = ": a statement starts with `scene`, `let`, `fn`, `render`, `camera`, `view`, "
+             "`ambient`, `light` or `material`";
+    fail(t, fmt::format("unknown statement `{}`{}", kw, hint));
   }
 
   std::vector<Field> block(std::string_view what) {
@@ -178,7 +206,7 @@ class Parser {
       if (!accept(",")) break;
     }
     if (!is("}"))
-      fail(peek(), fmt::format("expected `,` or `}}` in the `{}` block, got {}", what, describe(peek())));
+      fail_missing(fmt::format("expected `,` or `}}` in the `{}` block, got {}", what, describe(peek(), lone_)));
     next();
     return fields;
   }
@@ -187,7 +215,7 @@ class Parser {
     Parser& p;
     NestGuard(Parser& parser, const Token& at) : p(parser) {
       if (++p.nesting_ > kMaxNesting)
-        p.fail(at, fmt::format("expression nested too deeply (more than {} levels)", kMaxNesting));
+        p.fail(at, nesting_message());
     }
     ~NestGuard() { --p.nesting_; }
   };
@@ -240,6 +268,11 @@ class Parser {
         n->text = op;
         n->items.push_back(std::move(l));
         n->items.push_back(additive());
+        for (const char* op2 : kOps)
+          if (is(op2))
+            fail(peek(), fmt::format("comparisons do not chain: `a {} b {} c` is not allowed; "
+                                     "put parentheses around the first comparison",
+                                     op, op2));
         return seal(std::move(n));
       }
     }
@@ -295,7 +328,7 @@ class Parser {
       if (!accept(",")) break;
     }
     if (!is(")"))
-      fail(peek(), fmt::format("expected `,` or `)` in the argument list, got {}", describe(peek())));
+      fail_missing(fmt::format("expected `,` or `)` in the argument list, got {}", describe(peek(), lone_)));
     next();
   }
 
@@ -363,7 +396,7 @@ class Parser {
             if (!accept(",")) break;
           }
           if (!is("]"))
-            fail(peek(), fmt::format("expected `,` or `]` in the vector, got {}", describe(peek())));
+            fail_missing(fmt::format("expected `,` or `]` in the vector, got {}", describe(peek(), lone_)));
           next();
           return seal(std::move(n));
         }
@@ -371,13 +404,15 @@ class Parser {
       case Tok::End:
         break;
     }
-    fail(t, fmt::format("expected an expression, got {}", describe(t)));
+    std::string msg = fmt::format("expected an expression, got {}", describe(t, lone_));
+    if (t.kind == Tok::End) fail_missing(std::move(msg));
+    fail(t, std::move(msg));
   }
 };
 
 }  // namespace
 
 Program parse_program(const SourceFile& src) { return Parser(src).program(); }
-AstPtr parse_expression(const SourceFile& src) { return Parser(src).lone_expression(); }
+AstPtr parse_expression(const SourceFile& src) { return Parser(src, true).lone_expression(); }
 
 }  // namespace sdfray

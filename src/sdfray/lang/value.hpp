@@ -78,6 +78,8 @@ class Evaluator {
  public:
   Evaluator(const SourceFile& src, const LoadOptions& opts);
   Scene run(const Program& prog);
+  // Applies one settings statement to an existing scene (render --set).
+  Scene override_setting(Scene scene, const Stmt& block);
   Scene run_expression(const Ast& expr);
 
   // Expressions.

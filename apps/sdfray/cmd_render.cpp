@@ -1,0 +1,181 @@
+// sdfray render: a scene to an image (PNG or PPM), with overrides, statistics, a progress bar
+// and a one-pixel trace for debugging.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "sdfray/ir/builder.hpp"
+#include "sdfray/render/render.hpp"
+
+namespace sdfray::cli {
+
+namespace {
+
+struct RenderCliOptions {
+  std::string scene, output = "out.png", pixel;
+  std::optional<int> width, height, samples;
+  int threads = 0;
+  std::optional<float> time;
+  std::vector<std::string> sets;
+  bool stats = false, json = false, quiet = false, no_prune = false;
+};
+
+const char* reason_name(int r) { return r == 0 ? "hit" : r == 1 ? "max distance" : "max steps"; }
+
+int trace_pixel(const Scene& scene, const Tape& tape, const std::string& spec) {
+  int x = 0, y = 0;
+  char extra = 0;
+  if (std::sscanf(spec.c_str(), "%d,%d%c", &x, &y, &extra) != 2 || x < 0 || y < 0 ||
+      x >= scene.render.width || y >= scene.render.height)
+    return report_usage(fmt::format("--pixel takes X,Y inside the {} x {} image, got `{}`", scene.render.width,
+                                    scene.render.height, spec));
+  PointEvaluator pe(tape);
+  std::string out;
+  if (scene.dim == 2) {
+    const auto& v = scene.view;
+    float aspect = static_cast<float>(scene.render.width) / scene.render.height;
+    vec2 q{v.center.x + ((x + 0.5f) / scene.render.width - 0.5f) * v.size * aspect,
+           v.center.y + (0.5f - (y + 0.5f) / scene.render.height) * v.size};
+    out = fmt::format("pixel {},{} -> point ({:.9g}, {:.9g}): f = {:.9g}\n", x, y, q.x, q.y, pe.eval(vec3{q.x, q.y, 0}));
+  } else {
+    CameraRays cam(scene.camera, scene.render.width, scene.render.height);
+    vec3 d = cam.direction(x + 0.5f, y + 0.5f);
+    std::vector<MarchStep> steps;
+    MarchResult r = march_traced(pe, cam.eye, d, scene.render.max_distance, scene.render, &steps);
+    out = fmt::format("pixel {},{}: ray from ({:.6g}, {:.6g}, {:.6g}) along ({:.6g}, {:.6g}, {:.6g})\n", x, y,
+                      cam.eye.x, cam.eye.y, cam.eye.z, d.x, d.y, d.z);
+    for (size_t i = 0; i < steps.size(); ++i) {
+      const MarchStep& s = steps[i];
+      out += fmt::format("step {:4}  p = ({:.6g}, {:.6g}, {:.6g})  t = {:.9g}  f = {:.9g}  step = {:.9g}\n", i + 1,
+                         s.p.x, s.p.y, s.p.z, s.t, s.f, s.f * scene.render.relaxation);
+    }
+    out += fmt::format("{} after {} steps at t = {:.9g}, f = {:.9g}\n", reason_name(static_cast<int>(r.reason)),
+                       r.steps, r.t, r.f);
+  }
+  std::fputs(out.c_str(), stdout);
+  return kExitOk;
+}
+
+int run_render(const RenderCliOptions& o) {
+  LoadOptions lo;
+  if (o.time) lo.time = *o.time;
+  LoadResult r = load_any(o.scene, lo);
+  if (!r) return report(*r.error);
+  Scene scene = std::move(*r.scene);
+  // Overrides, each checked as a setting of the file would be.
+  std::vector<std::pair<std::string, std::string>> overrides;
+  if (o.width) overrides.emplace_back("width", std::to_string(*o.width));
+  if (o.height) overrides.emplace_back("height", std::to_string(*o.height));
+  if (o.samples) overrides.emplace_back("samples", std::to_string(*o.samples));
+  for (const std::string& kv : o.sets) {
+    size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) return report_usage(fmt::format("--set takes key=value, got `{}`", kv));
+    overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  for (const auto& [k, v] : overrides)
+    if (auto err = apply_setting(scene, k, v)) return report(*err);
+  Tape tape;
+  try {
+    tape = compile(scene);
+  } catch (const TapeTooLarge& e) {
+    Diagnostic d;
+    d.file = scene.source_name;
+    d.message = e.what();
+    return report(d);
+  }
+  if (!o.pixel.empty()) return trace_pixel(scene, tape, o.pixel);
+
+  RenderOptions ro;
+  ro.threads = o.threads;
+  const bool bar = !o.quiet && isatty(2);
+  int last_shown = -1;
+  if (bar) {
+    ro.progress = [&](double f) {
+      int pct = static_cast<int>(f * 100.0);
+      if (pct == last_shown) return;
+      last_shown = pct;
+      int filled = pct * 30 / 100;
+      std::fprintf(stderr, "\rrendering [%s%s] %3d%%", std::string(filled, '#').c_str(),
+                   std::string(30 - filled, ' ').c_str(), pct);
+      if (pct == 100) std::fputs("\r\033[K", stderr);
+      std::fflush(stderr);
+    };
+  }
+  RenderResult res = render(scene, tape, ro);
+  if (!res.error.empty()) {
+    Diagnostic d;
+    d.file = scene.source_name;
+    d.message = res.error;
+    d.exit_code = kExitNoInput;
+    return report(d);
+  }
+  if (auto err = write_image(o.output, res.image, scene.render.gamma)) {
+    Diagnostic d;
+    d.message = *err;
+    d.exit_code = kExitCantCreate;
+    return report(d);
+  }
+  const RenderStats& st = res.stats;
+  const double prim = static_cast<double>(std::max<uint64_t>(st.primary_rays, 1));
+  if (o.json) {
+    nlohmann::json j;
+    j["output"] = o.output;
+    j["width"] = scene.render.width;
+    j["height"] = scene.render.height;
+    j["samples"] = scene.render.samples;
+    j["threads"] = st.threads;
+    j["seconds"] = st.seconds;
+    j["primary_rays"] = st.primary_rays;
+    j["shadow_rays"] = st.shadow_rays;
+    j["mean_steps_primary"] = st.primary_steps / prim;
+    j["mean_steps_shadow"] = st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0;
+    j["max_steps"] = st.max_steps_seen;
+    j["tape_size"] = tape.size();
+    j["reasons"] = {{"hit", st.reasons[0] / prim}, {"max_distance", st.reasons[1] / prim},
+                    {"max_steps", st.reasons[2] / prim}};
+    std::puts(j.dump(2).c_str());
+  } else if (o.stats) {
+    std::string s;
+    s += fmt::format("time      {:.3f} s ({} thread{})\n", st.seconds, st.threads, st.threads == 1 ? "" : "s");
+    s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
+                     scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
+    s += fmt::format("tape      {} instructions\n", tape.size());
+    s += fmt::format("rays      {} primary, {} shadow\n", st.primary_rays, st.shadow_rays);
+    s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,
+                     st.max_steps_seen, st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0);
+    if (scene.dim == 3)
+      s += fmt::format("reasons   hit {:.2f} %, max distance {:.2f} %, max steps {:.2f} %\n",
+                       100.0 * st.reasons[0] / prim, 100.0 * st.reasons[1] / prim, 100.0 * st.reasons[2] / prim);
+    std::fputs(s.c_str(), stdout);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+std::function<int()> add_render(CLI::App& app) {
+  auto o = std::make_shared<RenderCliOptions>();
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm); `-` reads a scene from stdin")->required();
+  app.add_option("-o,--output", o->output, "Output image: .png or .ppm (default out.png)");
+  app.add_option("--width", o->width, "Image width in pixels");
+  app.add_option("--height", o->height, "Image height in pixels");
+  app.add_option("--samples", o->samples, "Samples per pixel (a square number: 1, 4, 9, ...)");
+  app.add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
+  app.add_option("--time", o->time, "The value of `t` (seconds)");
+  app.add_option("--set", o->sets, "Override a render/camera/view setting: key=value (repeatable)");
+  app.add_option("--pixel", o->pixel, "Trace one pixel X,Y and print every step");
+  app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");
+  app.add_flag("--json", o->json, "Print the statistics as JSON");
+  app.add_flag("--quiet", o->quiet, "No progress bar");
+  app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (this version never prunes)");
+  return [o] { return run_render(*o); };
+}
+
+}  // namespace sdfray::cli

@@ -1,0 +1,145 @@
+#include "sdfray/io/image.hpp"
+
+#include <fmt/format.h>
+#include <spng.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+
+namespace sdfray {
+
+namespace {
+
+bool ends_with(const std::string& s, const char* suffix) {
+  size_t n = std::strlen(suffix);
+  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
+}
+
+struct SpngCtx {
+  spng_ctx* ctx;
+  explicit SpngCtx(int flags) : ctx(spng_ctx_new(flags)) {}
+  ~SpngCtx() { spng_ctx_free(ctx); }
+};
+
+}  // namespace
+
+std::optional<std::string> write_file_atomically(const std::string& path, const void* data, size_t size) {
+  std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
+  FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) return fmt::format("cannot write \"{}\": {}", path, std::strerror(errno));
+  bool ok = std::fwrite(data, 1, size, f) == size;
+  ok = (std::fclose(f) == 0) && ok;
+  if (!ok) {
+    std::remove(tmp.c_str());
+    return fmt::format("cannot write \"{}\": {}", path, std::strerror(errno));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::string err = std::strerror(errno);
+    std::remove(tmp.c_str());
+    return fmt::format("cannot write \"{}\": {}", path, err);
+  }
+  return std::nullopt;
+}
+
+std::vector<uint8_t> encode_png(const Image8& img, float gamma) {
+  SpngCtx c(SPNG_CTX_ENCODER);
+  spng_set_option(c.ctx, SPNG_ENCODE_TO_BUFFER, 1);
+  spng_ihdr ihdr{};
+  ihdr.width = static_cast<uint32_t>(img.width);
+  ihdr.height = static_cast<uint32_t>(img.height);
+  ihdr.bit_depth = 8;
+  ihdr.color_type = SPNG_COLOR_TYPE_TRUECOLOR;
+  spng_set_ihdr(c.ctx, &ihdr);
+  // gAMA stores the encoding exponent 1/gamma times 100000.
+  spng_set_gama(c.ctx, 1.0 / gamma);
+  int err = spng_encode_image(c.ctx, img.rgb.data(), img.rgb.size(), SPNG_FMT_PNG, SPNG_ENCODE_FINALIZE);
+  if (err) return {};
+  size_t len = 0;
+  void* buf = spng_get_png_buffer(c.ctx, &len, &err);
+  if (!buf || err) return {};
+  std::vector<uint8_t> out(static_cast<uint8_t*>(buf), static_cast<uint8_t*>(buf) + len);
+  std::free(buf);
+  return out;
+}
+
+std::optional<std::string> write_image(const std::string& path, const Image8& img, float gamma) {
+  if (ends_with(path, ".ppm")) {
+    std::string header = fmt::format("P6\n{} {}\n255\n", img.width, img.height);
+    std::vector<uint8_t> bytes(header.begin(), header.end());
+    bytes.insert(bytes.end(), img.rgb.begin(), img.rgb.end());
+    return write_file_atomically(path, bytes.data(), bytes.size());
+  }
+  if (ends_with(path, ".png")) {
+    std::vector<uint8_t> png = encode_png(img, gamma);
+    if (png.empty()) return std::string("the PNG encoder failed");
+    return write_file_atomically(path, png.data(), png.size());
+  }
+  return fmt::format("cannot tell the format of \"{}\": use .png or .ppm", path);
+}
+
+std::optional<ImageF> read_png(const std::string& path, std::string* error) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    *error = fmt::format("cannot open \"{}\": {}", path, std::strerror(errno));
+    return std::nullopt;
+  }
+  std::unique_ptr<FILE, int (*)(FILE*)> guard(f, &std::fclose);
+  SpngCtx c(0);
+  spng_set_image_limits(c.ctx, 8192, 8192);
+  spng_set_chunk_limits(c.ctx, 1 << 24, 1 << 26);
+  spng_set_png_file(c.ctx, f);
+  size_t size = 0;
+  int err = spng_decoded_image_size(c.ctx, SPNG_FMT_RGB8, &size);
+  spng_ihdr ihdr{};
+  if (!err) err = spng_get_ihdr(c.ctx, &ihdr);
+  std::vector<uint8_t> buf(err ? 0 : size);
+  if (!err) err = spng_decode_image(c.ctx, buf.data(), buf.size(), SPNG_FMT_RGB8, 0);
+  if (err) {
+    *error = fmt::format("cannot read the PNG \"{}\": {}", path, spng_strerror(err));
+    return std::nullopt;
+  }
+  double file_gamma = 1.0 / 2.2;
+  double g = 0;
+  if (spng_get_gama(c.ctx, &g) == 0 && g > 0) file_gamma = g;
+  ImageF img;
+  img.width = static_cast<int>(ihdr.width);
+  img.height = static_cast<int>(ihdr.height);
+  img.data.resize(buf.size());
+  float lut[256];
+  for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, 1.0 / file_gamma));
+  for (size_t i = 0; i < buf.size(); ++i) img.data[i] = lut[buf[i]];
+  return img;
+}
+
+std::optional<Image8> read_ppm(const std::string& path, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = fmt::format("cannot open \"{}\"", path);
+    return std::nullopt;
+  }
+  std::string magic;
+  int w = 0, h = 0, maxv = 0;
+  in >> magic >> w >> h >> maxv;
+  in.get();
+  if (magic != "P6" || w <= 0 || h <= 0 || maxv != 255 || w > 65536 || h > 65536) {
+    *error = fmt::format("\"{}\" is not an 8-bit binary PPM", path);
+    return std::nullopt;
+  }
+  Image8 img;
+  img.width = w;
+  img.height = h;
+  img.rgb.resize(static_cast<size_t>(w) * h * 3);
+  in.read(reinterpret_cast<char*>(img.rgb.data()), static_cast<std::streamsize>(img.rgb.size()));
+  if (!in) {
+    *error = fmt::format("\"{}\" is truncated", path);
+    return std::nullopt;
+  }
+  return img;
+}
+
+}  // namespace sdfray

@@ -1,0 +1,508 @@
+#include "sdfray/render/render.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include "sdfray/eval/gradient.hpp"
+
+namespace sdfray {
+
+uint8_t encode_channel(float v, float gamma) {
+  v = v != v ? 0.f : std::clamp(v, 0.f, 1.f);
+  if (gamma != 1.f) v = std::pow(v, 1.f / gamma);
+  return static_cast<uint8_t>(v * 255.f + 0.5f);
+}
+
+// ---- camera --------------------------------------------------------------------------------
+
+CameraRays::CameraRays(const Camera& c, int w, int h) : eye(c.eye), width(w), height(h) {
+  forward = normalize(c.target - c.eye);
+  right = normalize(cross(c.up, forward));
+  up = cross(forward, right);
+  tan_half_fov = std::tan(0.5f * c.fov);
+  aspect = static_cast<float>(w) / static_cast<float>(h);
+}
+
+vec3 CameraRays::direction(float px, float py) const {
+  float u = (px / width * 2.f - 1.f) * tan_half_fov * aspect;
+  float v = (1.f - py / height * 2.f) * tan_half_fov;
+  return normalize(forward + right * u + up * v);
+}
+
+// ---- marching ------------------------------------------------------------------------------
+
+namespace {
+
+inline bool is_hit(float f, const RenderSettings& s) {
+  return s.hit == HitTest::Abs ? std::fabs(f) < s.epsilon : f < s.epsilon;
+}
+
+}  // namespace
+
+MarchResult march_traced(PointEvaluator& field, vec3 o, vec3 d, float tmax, const RenderSettings& s,
+                         std::vector<MarchStep>* trace) {
+  // Thesis ch. 3: p_n = o + d t_n, t_n = t_{n-1} + k f(p_{n-1}); stop on a hit (|f| < epsilon),
+  // on t >= max distance, or after max_steps evaluations. Misses report t = tmax.
+  MarchResult r;
+  float t = 0.f;
+  for (int i = 0; i < s.max_steps; ++i) {
+    vec3 p = o + d * t;
+    float f = field.eval(p);
+    r.steps = i + 1;
+    r.f = f;
+    if (trace) trace->push_back({p, t, f});
+    if (is_hit(f, s)) {
+      r.t = t;
+      r.reason = Termination::Hit;
+      return r;
+    }
+    t += f * s.relaxation;
+    if (t >= tmax) {
+      r.t = tmax;
+      r.reason = Termination::MaxDistance;
+      return r;
+    }
+  }
+  r.t = tmax;
+  r.reason = Termination::MaxSteps;
+  return r;
+}
+
+MarchResult march(PointEvaluator& field, vec3 o, vec3 d, float tmax, const RenderSettings& s) {
+  return march_traced(field, o, d, tmax, s, nullptr);
+}
+
+namespace {
+
+// The packet marcher: the same loop as march(), for up to kLanes rays at once; rays that stop
+// leave the packet, so each batch evaluation covers only live rays.
+void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const float* tmax,
+                  const RenderSettings& s, MarchResult* out) {
+  constexpr int L = BatchEvaluator::kLanes;
+  alignas(64) float x[L], y[L], z[L], f[L], t[L];
+  int live[L];
+  int count = n;
+  for (int i = 0; i < n; ++i) {
+    live[i] = i;
+    t[i] = 0.f;
+    out[i] = MarchResult{};
+  }
+  for (int step = 0; step < s.max_steps && count > 0; ++step) {
+    for (int k = 0; k < count; ++k) {
+      int i = live[k];
+      vec3 p = o[i] + d[i] * t[i];
+      x[k] = p.x;
+      y[k] = p.y;
+      z[k] = p.z;
+    }
+    be.eval(x, y, z, count, f);
+    int kept = 0;
+    for (int k = 0; k < count; ++k) {
+      int i = live[k];
+      MarchResult& r = out[i];
+      r.steps = step + 1;
+      r.f = f[k];
+      if (is_hit(f[k], s)) {
+        r.t = t[i];
+        r.reason = Termination::Hit;
+        continue;
+      }
+      t[i] += f[k] * s.relaxation;
+      if (t[i] >= tmax[i]) {
+        r.t = tmax[i];
+        r.reason = Termination::MaxDistance;
+        continue;
+      }
+      live[kept++] = i;
+    }
+    count = kept;
+  }
+  for (int k = 0; k < count; ++k) {
+    out[live[k]].t = tmax[live[k]];
+    out[live[k]].reason = Termination::MaxSteps;
+  }
+}
+
+}  // namespace
+
+// ---- normals -------------------------------------------------------------------------------
+
+vec3 surface_normal(PointEvaluator& field, const Tape& tape, vec3 p, float f0, const RenderSettings& s) {
+  const float h = s.normal_h;
+  switch (s.normals) {
+    case NormalMethod::Forward:
+      // Thesis ch. 4: ((f(p + h e_i) - f(p)) / h), normalised (the 1/h cancels).
+      return normalize(vec3{field.eval(p + vec3{h, 0, 0}) - f0, field.eval(p + vec3{0, h, 0}) - f0,
+                            field.eval(p + vec3{0, 0, h}) - f0});
+    case NormalMethod::Central:
+      return normalize(vec3{field.eval(p + vec3{h, 0, 0}) - field.eval(p - vec3{h, 0, 0}),
+                            field.eval(p + vec3{0, h, 0}) - field.eval(p - vec3{0, h, 0}),
+                            field.eval(p + vec3{0, 0, h}) - field.eval(p - vec3{0, 0, h})});
+    case NormalMethod::Tetrahedron: {
+      // Four evaluations at the vertices of a tetrahedron (Quilez, "normals for an SDF").
+      const vec3 k0{1, -1, -1}, k1{-1, -1, 1}, k2{-1, 1, -1}, k3{1, 1, 1};
+      return normalize(k0 * field.eval(p + k0 * h) + k1 * field.eval(p + k1 * h) +
+                       k2 * field.eval(p + k2 * h) + k3 * field.eval(p + k3 * h));
+    }
+    case NormalMethod::Exact: {
+      GradientEvaluator g(tape);
+      Dual d = g.eval(p);
+      return normalize(d.d);
+    }
+  }
+  return {0, 1, 0};
+}
+
+// ---- textures ------------------------------------------------------------------------------
+
+vec2 project_uv(Projection proj, vec3 p) {
+  switch (proj) {
+    case Projection::Planar:
+    case Projection::Triplanar:
+      return {p.x, p.z};
+    case Projection::Cylindrical:
+      // Thesis ch. 7, with atan2 so that u covers the whole circle: 0.5 (atan(x, z)/pi + 1, y + 1).
+      return {0.5f * (std::atan2(p.x, p.z) / kPi + 1.f), 0.5f * (p.y + 1.f)};
+    case Projection::Spherical: {
+      float r = length(p);
+      float v = r > 0.f ? 1.f - std::acos(std::clamp(p.y / r, -1.f, 1.f)) / kPi : 0.5f;
+      return {0.5f * (std::atan2(p.x, p.z) / kPi + 1.f), v};
+    }
+  }
+  return {0, 0};
+}
+
+vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv) {
+  constexpr float kDark = 0.3f;  // the darker cells of checker and stripes
+  switch (tex.kind) {
+    case TextureKind::None:
+      return {1, 1, 1};
+    case TextureKind::Checker: {
+      float c = std::floor(uv.x * tex.scale) + std::floor(uv.y * tex.scale);
+      float k = mod(c, 2.f) < 0.5f ? 1.f : kDark;
+      return {k, k, k};
+    }
+    case TextureKind::Stripes: {
+      float k = mod(std::floor(uv.x * tex.scale), 2.f) < 0.5f ? 1.f : kDark;
+      return {k, k, k};
+    }
+    case TextureKind::Image: {
+      if (!image || image->width == 0) return {1, 1, 1};
+      // Bilinear, wrapping; v = 0 is the bottom row.
+      float fx = fract(uv.x) * image->width - 0.5f, fy = (1.f - fract(uv.y)) * image->height - 0.5f;
+      int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+      float ax = fx - x0, ay = fy - y0;
+      auto at = [&](int xi, int yi) {
+        xi = ((xi % image->width) + image->width) % image->width;
+        yi = ((yi % image->height) + image->height) % image->height;
+        const float* px = &image->data[(static_cast<size_t>(yi) * image->width + xi) * 3];
+        return vec3{px[0], px[1], px[2]};
+      };
+      vec3 top = at(x0, y0) * (1.f - ax) + at(x0 + 1, y0) * ax;
+      vec3 bot = at(x0, y0 + 1) * (1.f - ax) + at(x0 + 1, y0 + 1) * ax;
+      return top * (1.f - ay) + bot * ay;
+    }
+  }
+  return {1, 1, 1};
+}
+
+namespace {
+
+vec3 material_texture(const Material& m, const ImageF* image, vec3 p, vec3 n) {
+  if (m.texture.kind == TextureKind::None) return {1, 1, 1};
+  if (m.projection != Projection::Triplanar) return texture_lookup(m.texture, image, project_uv(m.projection, p));
+  // Triplanar: the three planar projections weighted by the normal's components.
+  vec3 w = abs(n);
+  w = w / (w.x + w.y + w.z);
+  return texture_lookup(m.texture, image, {p.y, p.z}) * w.x + texture_lookup(m.texture, image, {p.x, p.z}) * w.y +
+         texture_lookup(m.texture, image, {p.x, p.y}) * w.z;
+}
+
+// ---- one tile -------------------------------------------------------------------------------
+
+constexpr int kTile = 8;
+
+struct Worker {
+  const Scene& scene;
+  const Tape& tape;
+  const std::vector<Light>& lights;
+  const std::vector<const ImageF*>& images;  // per material
+  CameraRays cam;
+  PointEvaluator point;
+  BatchEvaluator batch;
+  RenderStats stats;
+
+  Worker(const Scene& sc, const Tape& tp, const std::vector<Light>& ls, const std::vector<const ImageF*>& im)
+      : scene(sc), tape(tp), lights(ls), images(im), cam(sc.camera, sc.render.width, sc.render.height),
+        point(tp), batch(tp) {}
+
+  // Linear colours of up to kLanes camera rays.
+  void shade_packet(int n, const vec3* dir, vec3* colour) {
+    const RenderSettings& s = scene.render;
+    constexpr int L = BatchEvaluator::kLanes;
+    vec3 o[L];
+    float tmax[L];
+    MarchResult hit[L];
+    for (int i = 0; i < n; ++i) o[i] = cam.eye, tmax[i] = s.max_distance;
+    march_packet(batch, n, o, dir, tmax, s, hit);
+    stats.primary_rays += n;
+    for (int i = 0; i < n; ++i) {
+      stats.primary_steps += hit[i].steps;
+      stats.max_steps_seen = std::max(stats.max_steps_seen, hit[i].steps);
+      stats.reasons[static_cast<int>(hit[i].reason)]++;
+    }
+    // Hit points, their normals and materials.
+    vec3 p[L], nrm[L];
+    int hits[L], nh = 0;
+    for (int i = 0; i < n; ++i) {
+      if (hit[i].reason != Termination::Hit) {
+        colour[i] = s.background;
+        continue;
+      }
+      hits[nh++] = i;
+      p[i] = cam.eye + dir[i] * hit[i].t;
+    }
+    if (nh == 0) return;
+    normals(nh, hits, p, hit, nrm);
+    MaterialSample mat[L];
+    for (int k = 0; k < nh; ++k) point.eval_material(p[hits[k]], &mat[hits[k]]);
+    // Light by light: the diffuse term, then a shadow packet for the points it reaches.
+    vec3 intensity[L];
+    for (int k = 0; k < nh; ++k) {
+      int i = hits[k];
+      const Material& m = material(mat[i].id);
+      intensity[i] = vec3(scene.ambient * m.ambient);
+    }
+    for (const Light& light : lights) {
+      vec3 so[L], sd[L];
+      float stmax[L], ndotl[L];
+      int lit[L], nl = 0;
+      for (int k = 0; k < nh; ++k) {
+        int i = hits[k];
+        vec3 l;
+        float dist;
+        if (light.directional) {
+          l = -light.position;
+          dist = s.max_distance;
+        } else {
+          vec3 ld = light.position - p[i];
+          dist = length(ld);
+          l = ld * (1.f / dist);
+        }
+        float diff = std::clamp(dot(nrm[i], l), 0.f, 1.f);
+        if (!(diff > 0.f)) continue;
+        ndotl[nl] = diff;
+        so[nl] = p[i] + nrm[i] * s.shadow_push;
+        sd[nl] = l;
+        stmax[nl] = dist;
+        lit[nl++] = i;
+      }
+      bool visible[L];
+      for (int k = 0; k < nl; ++k) visible[k] = true;
+      if (s.shadows != ShadowMode::None && nl > 0) {
+        MarchResult sh[L];
+        march_packet(batch, nl, so, sd, stmax, s, sh);
+        stats.shadow_rays += nl;
+        for (int k = 0; k < nl; ++k) {
+          stats.shadow_steps += sh[k].steps;
+          visible[k] = sh[k].reason != Termination::Hit;
+        }
+      }
+      for (int k = 0; k < nl; ++k) {
+        if (!visible[k]) continue;
+        int i = lit[k];
+        const Material& m = material(mat[i].id);
+        vec3 l = sd[k];
+        float nl_dot = ndotl[k];
+        vec3 r = nrm[i] * (2.f * nl_dot) - l;
+        float rv = std::clamp(dot(r, -dir[i]), 0.f, 1.f);
+        float spec = m.specular > 0.f ? std::pow(rv, std::exp2(m.shininess)) : 0.f;
+        intensity[i] = intensity[i] + light.color * (light.intensity * (m.diffuse * nl_dot + m.specular * spec));
+      }
+    }
+    for (int k = 0; k < nh; ++k) {
+      int i = hits[k];
+      const Material& m = material(mat[i].id);
+      vec3 base = m.color * material_texture(m, images[index(mat[i].id)], p[i], nrm[i]);
+      if (mat[i].weight > 0.f) {
+        const Material& o2 = material(mat[i].other);
+        vec3 other = o2.color * material_texture(o2, images[index(mat[i].other)], p[i], nrm[i]);
+        base = base * (1.f - mat[i].weight) + other * mat[i].weight;
+      }
+      colour[i] = base * intensity[i];
+    }
+  }
+
+  int index(int id) const { return (id <= 0 || id >= static_cast<int>(scene.materials.size())) ? 1 : id; }
+  const Material& material(int id) const { return scene.materials[index(id)]; }
+
+  void normals(int nh, const int* hits, const vec3* p, const MarchResult* hit, vec3* nrm) {
+    const RenderSettings& s = scene.render;
+    if (s.normals != NormalMethod::Forward) {
+      for (int k = 0; k < nh; ++k) nrm[hits[k]] = surface_normal(point, tape, p[hits[k]], hit[hits[k]].f, s);
+      return;
+    }
+    // Forward differences in three batch evaluations.
+    constexpr int L = BatchEvaluator::kLanes;
+    alignas(64) float x[L], y[L], z[L], fx[L], fy[L], fz[L];
+    const float h = s.normal_h;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int k = 0; k < nh; ++k) {
+        vec3 q = p[hits[k]];
+        q[axis] = q[axis] + h;
+        x[k] = q.x, y[k] = q.y, z[k] = q.z;
+      }
+      batch.eval(x, y, z, nh, axis == 0 ? fx : axis == 1 ? fy : fz);
+    }
+    for (int k = 0; k < nh; ++k) {
+      float f0 = hit[hits[k]].f;
+      nrm[hits[k]] = normalize(vec3{fx[k] - f0, fy[k] - f0, fz[k] - f0});
+    }
+  }
+
+  // 2D: the field over the view, as a picture of the plane.
+  void shade_plane(int n, const vec2* q, vec3* colour) {
+    constexpr int L = BatchEvaluator::kLanes;
+    alignas(64) float x[L], y[L], z[L], f[L];
+    for (int i = 0; i < n; ++i) x[i] = q[i].x, y[i] = q[i].y, z[i] = 0.f;
+    batch.eval(x, y, z, n, f);
+    const float size = scene.view.size;
+    const float pixel = size / scene.render.height;
+    for (int i = 0; i < n; ++i) {
+      float d = f[i];
+      if (scene.render.style == Style2D::Sign) {
+        colour[i] = d < 0.f ? vec3{0, 0, 0} : vec3{1, 1, 1};
+        continue;
+      }
+      // Inside blue, outside orange, darker towards the contour; iso-lines every size / 20;
+      // the zero contour in white.
+      vec3 c = d < 0.f ? vec3{0.40f, 0.62f, 0.90f} : vec3{0.90f, 0.60f, 0.30f};
+      c = c * (1.f - 0.5f * std::exp(-4.f * std::fabs(d) / size * 2.f));
+      float spacing = size / 20.f;
+      float iso = std::fabs(d - spacing * std::floor(d / spacing + 0.5f));
+      float line = std::clamp(iso / pixel, 0.f, 1.f);
+      c = c * (0.75f + 0.25f * line);
+      float zero = std::clamp(std::fabs(d) / (1.5f * pixel) , 0.f, 1.f);
+      c = c * zero + vec3{1, 1, 1} * (1.f - zero);
+      colour[i] = c;
+    }
+    stats.primary_rays += n;
+    stats.primary_steps += n;
+  }
+
+  void tile(int tx, int ty, Image8& img) {
+    const RenderSettings& s = scene.render;
+    const int side = static_cast<int>(std::lround(std::sqrt(s.samples)));
+    const int x0 = tx * kTile, y0 = ty * kTile;
+    const int x1 = std::min(x0 + kTile, s.width), y1 = std::min(y0 + kTile, s.height);
+    constexpr int L = BatchEvaluator::kLanes;
+    std::vector<vec3> sum(static_cast<size_t>(kTile) * kTile, vec3{0, 0, 0});
+    // Rays in packets: pixel-major within the tile, one sub-sample position at a time.
+    vec3 dir[L], col[L];
+    vec2 q[L];
+    int owner[L];
+    int n = 0;
+    auto flush = [&] {
+      if (n == 0) return;
+      if (scene.dim == 2) shade_plane(n, q, col);
+      else shade_packet(n, dir, col);
+      for (int i = 0; i < n; ++i) sum[owner[i]] = sum[owner[i]] + col[i];
+      n = 0;
+    };
+    const float aspect = static_cast<float>(s.width) / s.height;
+    for (int sy = 0; sy < side; ++sy)
+      for (int sx = 0; sx < side; ++sx)
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) {
+            float px = x + (sx + 0.5f) / side, py = y + (sy + 0.5f) / side;
+            if (scene.dim == 2) {
+              q[n] = {scene.view.center.x + (px / s.width - 0.5f) * scene.view.size * aspect,
+                      scene.view.center.y + (0.5f - py / s.height) * scene.view.size};
+            } else {
+              dir[n] = cam.direction(px, py);
+            }
+            owner[n] = (y - y0) * kTile + (x - x0);
+            if (++n == L) flush();
+          }
+    flush();
+    const float inv = 1.f / static_cast<float>(side * side);
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        vec3 c = sum[(y - y0) * kTile + (x - x0)] * inv;
+        uint8_t* px = &img.rgb[(static_cast<size_t>(y) * s.width + x) * 3];
+        px[0] = encode_channel(c.x, s.gamma);
+        px[1] = encode_channel(c.y, s.gamma);
+        px[2] = encode_channel(c.z, s.gamma);
+      }
+  }
+};
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const Tape& tape, const RenderOptions& opts) {
+  RenderResult result;
+  const RenderSettings& s = scene.render;
+  auto t0 = std::chrono::steady_clock::now();
+  // Textures: read once.
+  std::vector<std::unique_ptr<ImageF>> owned;
+  std::vector<const ImageF*> images(scene.materials.size(), nullptr);
+  std::map<std::string, const ImageF*> by_path;
+  for (size_t i = 0; i < scene.materials.size(); ++i) {
+    const Texture& tex = scene.materials[i].texture;
+    if (tex.kind != TextureKind::Image) continue;
+    auto it = by_path.find(tex.image_path);
+    if (it == by_path.end()) {
+      std::string err;
+      auto img = read_png(tex.image_path, &err);
+      if (!img) {
+        result.error = err;
+        return result;
+      }
+      owned.push_back(std::make_unique<ImageF>(std::move(*img)));
+      it = by_path.emplace(tex.image_path, owned.back().get()).first;
+    }
+    images[i] = it->second;
+  }
+  const std::vector<Light> lights = scene.effective_lights();
+  result.image.width = s.width;
+  result.image.height = s.height;
+  result.image.rgb.assign(static_cast<size_t>(s.width) * s.height * 3, 0);
+  const int tiles_x = (s.width + kTile - 1) / kTile, tiles_y = (s.height + kTile - 1) / kTile;
+  const int tiles = tiles_x * tiles_y;
+  int threads = opts.threads > 0 ? opts.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min(threads, tiles);
+  std::atomic<int> next{0}, done{0};
+  std::vector<std::unique_ptr<Worker>> workers;
+  for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<Worker>(scene, tape, lights, images));
+  auto work = [&](int id) {
+    Worker& w = *workers[id];
+    for (int t; (t = next.fetch_add(1)) < tiles;) {
+      w.tile(t % tiles_x, t / tiles_x, result.image);
+      int d = done.fetch_add(1) + 1;
+      if (id == 0 && opts.progress) opts.progress(static_cast<double>(d) / tiles);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(work, i);
+  work(0);
+  for (std::thread& t : pool) t.join();
+  if (opts.progress) opts.progress(1.0);
+  RenderStats& st = result.stats;
+  for (const auto& w : workers) {
+    st.primary_rays += w->stats.primary_rays;
+    st.shadow_rays += w->stats.shadow_rays;
+    st.primary_steps += w->stats.primary_steps;
+    st.shadow_steps += w->stats.shadow_steps;
+    st.max_steps_seen = std::max(st.max_steps_seen, w->stats.max_steps_seen);
+    for (int r = 0; r < 3; ++r) st.reasons[r] += w->stats.reasons[r];
+  }
+  st.threads = threads;
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace sdfray

@@ -1,0 +1,84 @@
+// The renderer: Scene + Tape -> image, on the CPU. The thesis made explicit: per-pixel rays from
+// a pinhole camera, sphere marching with its three stopping conditions (chapter 3), normals and
+// Phong shading with hard shadows (chapter 4), materials and textures (chapter 7), and pictures
+// of the plane for 2D scenes (chapter 5). Rays march in packets through the batch evaluator;
+// tiles are shared by a pool of threads, and the image does not depend on their number.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "sdfray/eval/batch.hpp"
+#include "sdfray/eval/point.hpp"
+#include "sdfray/io/image.hpp"
+#include "sdfray/scene/scene.hpp"
+
+namespace sdfray {
+
+enum class Termination : uint8_t { Hit = 0, MaxDistance = 1, MaxSteps = 2 };
+
+struct MarchResult {
+  float t = 0.f;       // distance along the ray (max_distance on a miss, as the thesis says)
+  int steps = 0;       // field evaluations
+  Termination reason = Termination::MaxDistance;
+  float f = 0.f;       // the field at the last point evaluated
+};
+
+// One ray, from o along the unit d, up to tmax: the reference marcher.
+MarchResult march(PointEvaluator& field, vec3 o, vec3 d, float tmax, const RenderSettings& s);
+
+// Every step of one ray, for `render --pixel`.
+struct MarchStep {
+  vec3 p;
+  float t, f;
+};
+MarchResult march_traced(PointEvaluator& field, vec3 o, vec3 d, float tmax, const RenderSettings& s,
+                         std::vector<MarchStep>* steps);
+
+// The pinhole camera of LANGUAGE.md: vertical fov, square pixels.
+struct CameraRays {
+  vec3 eye, forward, right, up;
+  float tan_half_fov, aspect;
+  int width, height;
+  CameraRays(const Camera& c, int width, int height);
+  // The unit direction through image point (px, py) in pixels (pixel centres at +0.5).
+  vec3 direction(float px, float py) const;
+};
+
+// The normal at p by the scene's method; f0 = f(p).
+vec3 surface_normal(PointEvaluator& field, const Tape& tape, vec3 p, float f0, const RenderSettings& s);
+
+// The texture coordinates of p under a projection (the thesis's cylindrical one among them).
+vec2 project_uv(Projection proj, vec3 p);
+// The texture's value (a colour factor) at (u, v).
+vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv);
+
+struct RenderStats {
+  uint64_t primary_rays = 0, shadow_rays = 0;
+  uint64_t primary_steps = 0, shadow_steps = 0;
+  int max_steps_seen = 0;
+  uint64_t reasons[3] = {0, 0, 0};  // primary rays by termination
+  double seconds = 0;
+  int threads = 1;
+};
+
+struct RenderOptions {
+  int threads = 0;  // 0: all cores
+  std::function<void(double)> progress;  // called with the done fraction, from one thread
+};
+
+struct RenderResult {
+  Image8 image;
+  RenderStats stats;
+  std::string error;  // e.g. an unreadable texture; image is empty then
+};
+
+RenderResult render(const Scene& scene, const Tape& tape, const RenderOptions& opts);
+
+// The 8-bit value of a linear intensity: clamp(v, 0, 1)^(1/gamma), rounded.
+uint8_t encode_channel(float v, float gamma);
+
+}  // namespace sdfray
