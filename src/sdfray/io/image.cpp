@@ -82,7 +82,10 @@ std::optional<std::string> write_image(const std::string& path, const Image8& im
   return fmt::format("cannot tell the format of \"{}\": use .png or .ppm", path);
 }
 
-std::optional<ImageF> read_png(const std::string& path, std::string* error) {
+namespace {
+
+// Decodes a PNG to 8-bit RGB; `file_gamma` gets the gAMA value (encoding exponent) if any.
+std::optional<Image8> decode_png(const std::string& path, std::string* error, double* file_gamma) {
   FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) {
     *error = fmt::format("cannot open \"{}\": {}", path, std::strerror(errno));
@@ -97,22 +100,38 @@ std::optional<ImageF> read_png(const std::string& path, std::string* error) {
   int err = spng_decoded_image_size(c.ctx, SPNG_FMT_RGB8, &size);
   spng_ihdr ihdr{};
   if (!err) err = spng_get_ihdr(c.ctx, &ihdr);
-  std::vector<uint8_t> buf(err ? 0 : size);
-  if (!err) err = spng_decode_image(c.ctx, buf.data(), buf.size(), SPNG_FMT_RGB8, 0);
+  Image8 img;
+  if (!err) img.rgb.resize(size);
+  if (!err) err = spng_decode_image(c.ctx, img.rgb.data(), img.rgb.size(), SPNG_FMT_RGB8, 0);
   if (err) {
     *error = fmt::format("cannot read the PNG \"{}\": {}", path, spng_strerror(err));
     return std::nullopt;
   }
-  double file_gamma = 1.0 / 2.2;
-  double g = 0;
-  if (spng_get_gama(c.ctx, &g) == 0 && g > 0) file_gamma = g;
-  ImageF img;
   img.width = static_cast<int>(ihdr.width);
   img.height = static_cast<int>(ihdr.height);
-  img.data.resize(buf.size());
+  double g = 0;
+  *file_gamma = (spng_get_gama(c.ctx, &g) == 0 && g > 0) ? g : 1.0 / 2.2;
+  return img;
+}
+
+}  // namespace
+
+std::optional<Image8> read_png8(const std::string& path, std::string* error) {
+  double g;
+  return decode_png(path, error, &g);
+}
+
+std::optional<ImageF> read_png(const std::string& path, std::string* error) {
+  double file_gamma = 1.0 / 2.2;
+  auto img8 = decode_png(path, error, &file_gamma);
+  if (!img8) return std::nullopt;
+  ImageF img;
+  img.width = img8->width;
+  img.height = img8->height;
+  img.data.resize(img8->rgb.size());
   float lut[256];
   for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, 1.0 / file_gamma));
-  for (size_t i = 0; i < buf.size(); ++i) img.data[i] = lut[buf[i]];
+  for (size_t i = 0; i < img8->rgb.size(); ++i) img.data[i] = lut[img8->rgb[i]];
   return img;
 }
 

@@ -29,6 +29,8 @@ std::vector<uint8_t> encode_png(const Image8& img, float gamma);
 // Reads a PNG as linear RGB floats (sRGB/gamma-encoded values are decoded with gamma 2.2
 // unless the file says otherwise). Limits: 8192 x 8192 pixels.
 std::optional<ImageF> read_png(const std::string& path, std::string* error);
+// Reads a PNG's 8-bit RGB values as stored (no decoding), for golden-image comparisons.
+std::optional<Image8> read_png8(const std::string& path, std::string* error);
 // Reads a binary PPM (P6, 8-bit), for tests against the baselines.
 std::optional<Image8> read_ppm(const std::string& path, std::string* error);
 

@@ -18,7 +18,9 @@ using Names = std::vector<std::string>;
 
 void no_named(Evaluator& ev, std::string_view fname, const Locs& locs, const Names& names) {
   for (size_t i = 0; i < names.size(); ++i)
-    if (!names[i].empty()) ev.fail(locs[i], fmt::format("`{}` has no parameter `{}`", fname, names[i]));
+    if (!names[i].empty())
+      ev.fail(locs[i], fmt::format("`{}` takes its arguments by position, not by name: drop `{}:`",
+                                   fname, names[i]));
 }
 
 bool is_arith(const Value& v) { return v.type == VType::Number || v.type == VType::Vector; }

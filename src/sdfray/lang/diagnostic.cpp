@@ -16,12 +16,23 @@ std::string Diagnostic::format() const {
     out = fmt::format("error: {}\n", message);
   if (line > 0 && !source_line.empty()) {
     std::string gutter = fmt::format("{:>5}", line);
-    out += fmt::format("{} | {}\n", gutter, source_line);
+    // A very long line (a generated scene) is shown as a window around the caret.
+    constexpr int kWindow = 100;
+    std::string shown = source_line;
+    int c = col, n = std::max(1, length);
+    if (static_cast<int>(shown.size()) > kWindow) {
+      int begin = std::max(0, std::min(col - 1 - kWindow / 2, static_cast<int>(shown.size()) - kWindow));
+      shown = shown.substr(begin, kWindow);
+      c -= begin;
+      if (begin > 0) shown = "..." + shown, c += 3;
+      if (begin + kWindow < static_cast<int>(source_line.size())) shown += "...";
+      n = std::max(1, std::min(n, static_cast<int>(shown.size()) - c + 1));
+    }
+    out += fmt::format("{} | {}\n", gutter, shown);
     // Tabs in the line keep their width in the caret line.
     std::string pad;
-    for (int i = 0; i + 1 < col && i < static_cast<int>(source_line.size()); ++i)
-      pad += source_line[i] == '\t' ? '\t' : ' ';
-    int n = std::max(1, length);
+    for (int i = 0; i + 1 < c && i < static_cast<int>(shown.size()); ++i)
+      pad += shown[i] == '\t' ? '\t' : ' ';
     out += fmt::format("{} | {}^{}\n", std::string(gutter.size(), ' '), pad, std::string(n - 1, '~'));
   }
   return out;

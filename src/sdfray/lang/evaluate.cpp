@@ -8,6 +8,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <unordered_set>
 
 #include "sdfray/ir/builder.hpp"
 #include "sdfray/lang/parser.hpp"
@@ -16,6 +17,11 @@
 
 namespace sdfray {
 namespace lang {
+
+// The deepest shape graph a scene may build (check_shape_graph).
+constexpr int kMaxShapeDepth = 4096;
+
+void check_shape_graph(const Evaluator& ev, const Shape& root, const Loc& at);
 
 bool Value::symbolic() const {
   for (const Num& n : nums)
@@ -139,8 +145,8 @@ BoundArgs Evaluator::bind(const Ast& call, std::string_view fname,
     } else {
       auto it = std::find(params.begin(), params.end(), names[i]);
       if (it == params.end())
-        fail(locs[i], fmt::format("`{}` has no parameter `{}`{}: {}", fname, names[i],
-                                  did_you_mean(names[i], params), signature));
+        fail(locs[i], fmt::format("`{}` has no parameter `{}`: {}{}", fname, names[i], signature,
+                                  did_you_mean(names[i], params)));
       slot = static_cast<size_t>(it - params.begin());
     }
     if (b.values[slot])
@@ -166,7 +172,11 @@ Value Evaluator::eval(const Ast& e, const EnvPtr& env) {
   switch (e.kind) {
     case AstKind::Number: {
       float v = static_cast<float>(e.number);
-      if (!std::isfinite(v)) fail(e.loc, "the number is too large for a 32-bit float");
+      if (!std::isfinite(v)) {
+        std::string_view line = src_.line(e.loc.line);
+        std::string text(line.substr(std::min(line.size(), static_cast<size_t>(e.loc.col - 1)), e.loc.length));
+        fail(e.loc, fmt::format("the number `{}` is too large for a 32-bit float (at most about 3.4e38)", text));
+      }
       return Value::number(v);
     }
     case AstKind::String: {
@@ -610,8 +620,9 @@ void Evaluator::apply_block(const Stmt& s, const EnvPtr& env) {
     if (it == table.end()) {
       std::vector<std::string> names;
       for (const auto& e : table) names.push_back(e.first);
-      fail(f.loc, fmt::format("unknown setting `{}` in the `{}` block{}", f.name, block,
-                              did_you_mean(f.name, names)));
+      std::string hint = did_you_mean(f.name, names);
+      if (hint.empty()) hint = fmt::format("; the settings are `{}`", fmt::join(names, "`, `"));
+      fail(f.loc, fmt::format("unknown setting `{}` in the `{}` block{}", f.name, block, hint));
     }
     if (!seen.insert(f.name).second) fail(f.loc, fmt::format("`{}` is set twice in the `{}` block", f.name, block));
     it->second(SettingCtx{*this, f, env});
@@ -640,7 +651,7 @@ void Evaluator::apply_block(const Stmt& s, const EnvPtr& env) {
 Scene Evaluator::run(const Program& prog) {
   std::set<StmtKind> once;
   const Stmt* scene_stmt = nullptr;
-  for (const Stmt& s : prog.stmts) {
+  auto run_statement = [&](const Stmt& s) {
     switch (s.kind) {
       case StmtKind::Render:
       case StmtKind::Camera:
@@ -667,7 +678,9 @@ Scene Evaluator::run(const Program& prog) {
       case StmtKind::Let:
       case StmtKind::Fn: {
         if (globals_->vars.count(s.name)) {
-          const char* what = (s.name == "pi" || s.name == "tau" || s.name == "t") ? "a constant" : "already defined";
+          const char* what = (s.name == "pi" || s.name == "tau" || s.name == "t")
+                                 ? "a built-in constant and cannot be redefined"
+                                 : "already defined";
           fail(s.name_loc, fmt::format("`{}` is {}", s.name, what));
         }
         if (builtin_functions().count(s.name))
@@ -693,14 +706,85 @@ Scene Evaluator::run(const Program& prog) {
         Value v = eval(*s.value, globals_);
         if (v.type != VType::Shape)
           fail(s.value->loc, fmt::format("`scene` must be a shape, got {}", type_phrase(v)));
+        check_shape_graph(*this, *v.shape, s.value->loc);
         scene_.shape = v.shape;
         scene_.dim = v.shape->dim;
         break;
       }
     }
+  };
+  std::unordered_map<std::string, int> defined_at;  // let, fn and material names: their line
+  for (const Stmt& s : prog.stmts) {
+    if (s.kind == StmtKind::Let || s.kind == StmtKind::Fn || s.kind == StmtKind::Material) {
+      auto it = defined_at.find(s.name);
+      if (it != defined_at.end())
+        fail(s.name_loc, fmt::format("`{}` is already defined at line {}", s.name, it->second));
+    }
+    try {
+      run_statement(s);
+    } catch (const TapeTooLarge& e) {
+      fail(s.value ? s.value->loc : s.loc, e.what());
+    }
+    if (s.kind == StmtKind::Let || s.kind == StmtKind::Fn || s.kind == StmtKind::Material)
+      defined_at.emplace(s.name, s.name_loc.line);
   }
   if (!scene_stmt) fail(prog.end, "the file has no `scene = ...;` statement: nothing to render");
   return std::move(scene_);
+}
+
+// The shape graph shares nodes (a `let` used twice), but lowering walks it as a tree, once
+// per use, and recursively. Bound the size of that tree (custom fields weigh their
+// expressions) and its depth, so that no scene can make the later passes run out of time or
+// stack.
+void check_shape_graph(const Evaluator& ev, const Shape& root, const Loc& at) {
+  struct Info {
+    double size;
+    int depth;
+  };
+  std::unordered_map<const Shape*, Info> memo;
+  std::unordered_set<const Expr*> seen_exprs;
+  auto expr_size = [&](const Expr* e0) {
+    double n = 0;
+    std::vector<const Expr*> todo{e0};
+    while (!todo.empty()) {
+      const Expr* e = todo.back();
+      todo.pop_back();
+      if (!e || !seen_exprs.insert(e).second) continue;
+      ++n;
+      todo.insert(todo.end(), {e->a.get(), e->b.get(), e->c.get()});
+    }
+    return n;
+  };
+  std::vector<std::pair<const Shape*, bool>> stack{{&root, false}};
+  while (!stack.empty()) {
+    auto [s, children_done] = stack.back();
+    if (memo.count(s)) {
+      stack.pop_back();
+      continue;
+    }
+    if (!children_done) {
+      stack.back().second = true;
+      for (const ShapePtr& c : s->children)
+        if (!memo.count(c.get())) stack.push_back({c.get(), false});
+      continue;
+    }
+    stack.pop_back();
+    Info info{1, 0};
+    for (const Expr* e : {s->expr[0].get(), s->expr[1].get(), s->expr[2].get()}) info.size += expr_size(e);
+    for (const ShapePtr& c : s->children) {
+      const Info& ci = memo.at(c.get());
+      info.size += ci.size;
+      info.depth = std::max(info.depth, ci.depth);
+    }
+    ++info.depth;
+    if (info.size > static_cast<double>(kMaxShapeNodes))
+      ev.fail(at, fmt::format("the shape is too large: it expands to more than {} nodes (a shape "
+                           "used in several places counts once for each use)",
+                           kMaxShapeNodes));
+    if (info.depth > kMaxShapeDepth)
+      ev.fail(at, fmt::format("the shape is nested more than {} levels deep", kMaxShapeDepth));
+    memo.emplace(s, info);
+  }
 }
 
 Scene Evaluator::override_setting(Scene scene, const Stmt& block) {
@@ -710,8 +794,14 @@ Scene Evaluator::override_setting(Scene scene, const Stmt& block) {
 }
 
 Scene Evaluator::run_expression(const Ast& expr) {
-  Value v = eval(expr, globals_);
+  Value v;
+  try {
+    v = eval(expr, globals_);
+  } catch (const TapeTooLarge& e) {
+    fail(expr.loc, e.what());
+  }
   if (v.type != VType::Shape) fail(expr.loc, fmt::format("the expression must be a shape, got {}", type_phrase(v)));
+  check_shape_graph(*this, *v.shape, expr.loc);
   scene_.shape = v.shape;
   scene_.dim = v.shape->dim;
   return std::move(scene_);

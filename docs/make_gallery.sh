@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Regenerates docs/gallery.md and its pictures: every scene of examples/thesis.sdfr and
+# examples/thesis/, rendered by sdfray, shown beside its source. Models from ../shared/bench-models
+# are added when that folder is present.   Usage: docs/make_gallery.sh [WIDTH HEIGHT]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+w=${1:-480}
+h=${2:-270}
+out="$root/docs/gallery"
+mkdir -p "$out"
+"$root/sdfray" --version >/dev/null   # builds if needed
+bin="$root/build/sdfray"
+md="$root/docs/gallery.md"
+{
+  echo "# Gallery"
+  echo
+  echo "Every scene below is in \`examples/\`, rendered by sdfray at ${w} x ${h}. Regenerate this page"
+  echo "with \`docs/make_gallery.sh\`. The thesis figures are in the order of its chapters 4, 5 and 7."
+  echo
+} >"$md"
+scenes=("$root/examples/thesis.sdfr")
+for f in circle_translated rectangle_rotated segment_reflected union_2d subtraction_2d circle_distorted \
+         prism plane capsule torus cylinder twisted_prism lit_scene materials_texture; do
+  scenes+=("$root/examples/thesis/$f.sdfr")
+done
+for s in "${scenes[@]}"; do
+  name=$(basename "$s" .sdfr)
+  rel=${s#"$root/"}
+  "$bin" render "$s" --width "$w" --height "$h" --quiet -o "$out/$name.png"
+  {
+    echo "## $name"
+    echo
+    echo "<img src=\"gallery/$name.png\" width=\"$w\" alt=\"$name\">"
+    echo
+    echo "\`$rel\`:"
+    echo
+    echo '```'
+    cat "$s"
+    echo '```'
+    echo
+  } >>"$md"
+done
+models="$root/../shared/bench-models"
+if [ -f "$models/prospero.vm" ]; then
+  "$bin" render "$models/prospero.vm" --width 512 --height 512 --quiet -o "$out/prospero.png"
+  {
+    echo "## prospero.vm"
+    echo
+    echo "<img src=\"gallery/prospero.png\" width=\"512\" alt=\"prospero\">"
+    echo
+    echo "\`sdfray render ../shared/bench-models/prospero.vm --width 512 --height 512\`: the Prospero"
+    echo "challenge's tape (7,866 clauses), drawn with the \`sign\` style of .vm files."
+    echo
+  } >>"$md"
+fi
+echo "wrote $md"

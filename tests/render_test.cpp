@@ -1,0 +1,311 @@
+// The renderer on scenes whose answers are known: depth, normal and Phong value of a sphere
+// seen head-on; shadows on a floor; the cylindrical projection; normal methods against the
+// exact gradient; thread-count determinism; the CLI's errors and exit codes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "sdfray/eval/gradient.hpp"
+#include "sdfray/render/render.hpp"
+#include "test_util.hpp"
+
+namespace sdfray {
+namespace {
+
+using test::must_load;
+
+uint8_t pixel(const Image8& img, int x, int y, int c) { return img.rgb[(size_t(y) * img.width + x) * 3 + c]; }
+
+TEST(Render, HeadOnSphereDepthNormalAndPhong) {
+  Scene s = must_load(R"(
+    render { width: 65, height: 65, gamma: 1 }
+    camera { eye: [0, 0, -3], target: [0, 0, 0], fov: 45deg }
+    ambient 0.1
+    light { position: [0, 0, -3] }
+    material m { color: [0.5, 0.5, 0.5], diffuse: 0.5, specular: 0.5, shininess: 3 }
+    scene = sphere(1).material(m);)");
+  Tape tape = compile(s);
+  PointEvaluator pe(tape);
+  CameraRays cam(s.camera, 65, 65);
+  vec3 d = cam.direction(32.5f, 32.5f);
+  EXPECT_NEAR(d.z, 1.f, 1e-6f);
+  MarchResult m = march(pe, cam.eye, d, s.render.max_distance, s.render);
+  ASSERT_EQ(m.reason, Termination::Hit);
+  EXPECT_NEAR(m.t, 2.f, s.render.epsilon);
+  vec3 p = cam.eye + d * m.t;
+  vec3 n = surface_normal(pe, tape, p, m.f, s.render);
+  EXPECT_NEAR(n.x, 0.f, 1e-3f);
+  EXPECT_NEAR(n.y, 0.f, 1e-3f);
+  EXPECT_NEAR(n.z, -1.f, 1e-3f);
+  // Light at the eye: n.l = 1, r.v = 1, so colour = 0.5 * (0.1 * 1 + 0.5 * 1 + 0.5 * 1^(2^3)).
+  RenderResult r = render(s, tape, {});
+  const float expected = 0.5f * (0.1f + 0.5f + 0.5f);
+  const int byte = static_cast<int>(expected * 255.f + 0.5f);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(pixel(r.image, 32, 32, c), byte, 1) << "channel " << c;
+  // A corner pixel misses: the background.
+  EXPECT_EQ(pixel(r.image, 0, 0, 0), 0);
+  EXPECT_EQ(r.stats.primary_rays, 65u * 65u);
+  EXPECT_GT(r.stats.reasons[0], 0u);
+  EXPECT_GT(r.stats.reasons[1], 0u);
+}
+
+TEST(Render, MarchStopsForEachReason) {
+  Scene s = must_load("render { max_steps: 8 } scene = sphere(1);");
+  Tape tape = compile(s);
+  PointEvaluator pe(tape);
+  MarchResult hit = march(pe, {0, 0, -3}, {0, 0, 1}, 100.f, s.render);
+  EXPECT_EQ(hit.reason, Termination::Hit);
+  EXPECT_LT(std::fabs(hit.f), s.render.epsilon);
+  MarchResult away = march(pe, {0, 0, -3}, {0, 0, -1}, 100.f, s.render);
+  EXPECT_EQ(away.reason, Termination::MaxDistance);
+  EXPECT_EQ(away.t, 100.f);  // a miss reports the maximum distance (thesis ch. 3)
+  // Grazing the sphere: tiny steps exhaust the 8 allowed.
+  MarchResult graze = march(pe, {-3, 1.0005f, 0}, {1, 0, 0}, 100.f, s.render);
+  EXPECT_EQ(graze.reason, Termination::MaxSteps);
+  EXPECT_EQ(graze.steps, 8);
+  // relaxation k scales each step: k = 0.5 needs more steps to reach the same surface.
+  Scene half = must_load("render { relaxation: 0.5 } scene = sphere(1);");
+  MarchResult slow = march(pe, {0, 0, -3}, {0, 0, 1}, 100.f, half.render);
+  EXPECT_EQ(slow.reason, Termination::Hit);
+  EXPECT_GT(slow.steps, hit.steps);
+  // hit: "positive" accepts a point inside the surface; "abs" walks back out.
+  Scene pos = must_load(R"(render { hit: "positive" } scene = sphere(1);)");
+  MarchResult inside = march(pe, {0, 0, 0}, {0, 0, 1}, 100.f, pos.render);
+  EXPECT_EQ(inside.reason, Termination::Hit);
+  EXPECT_EQ(inside.steps, 1);
+}
+
+// The pixel through which a world point is seen.
+std::pair<int, int> project(const CameraRays& cam, vec3 q) {
+  vec3 v = q - cam.eye;
+  float z = dot(v, cam.forward);
+  float u = dot(v, cam.right) / z / (cam.tan_half_fov * cam.aspect);
+  float w = dot(v, cam.up) / z / cam.tan_half_fov;
+  return {static_cast<int>((u + 1.f) * 0.5f * cam.width), static_cast<int>((1.f - w) * 0.5f * cam.height)};
+}
+
+TEST(Render, HardShadowUnderASphere) {
+  const char* text = R"(
+    render { width: 160, height: 120, gamma: 1, shadows: "hard" }
+    camera { eye: [0, 3, -5], target: [0, 0, 0], fov: 45deg }
+    ambient 0.1
+    light { position: [0, 6, 0] }
+    material floor { color: [1, 1, 1], specular: 0 }
+    scene = plane([0, 1, 0], 0).material(floor) | sphere(0.5).translate([0, 1.5, 0]);)";
+  Scene s = must_load(text);
+  Tape tape = compile(s);
+  RenderResult r = render(s, tape, {});
+  CameraRays cam(s.camera, 160, 120);
+  // Directly under the sphere (seen past it) the floor gets only the ambient term.
+  auto [ux, uy] = project(cam, {0.f, 0.f, 0.2f});
+  auto [bx, by] = project(cam, {1.5f, 0.f, 0.2f});
+  PointEvaluator pe(tape);
+  // Check the geometry the test relies on: both floor points are seen directly.
+  for (vec3 q : {vec3{0.f, 0.f, 0.2f}, vec3{1.5f, 0.f, 0.2f}}) {
+    vec3 d = normalize(q - cam.eye);
+    MarchResult m = march(pe, cam.eye, d, 100.f, s.render);
+    ASSERT_EQ(m.reason, Termination::Hit);
+    ASSERT_NEAR(m.t, length(q - cam.eye), 0.05f);
+  }
+  EXPECT_NEAR(pixel(r.image, ux, uy, 0), static_cast<int>(0.1f * 255 + 0.5f), 1);
+  // Beside it the light reaches: 0.1 + n.l, n.l = 6 / |(1.5, 6, 0.2)|.
+  float ndotl = 6.f / length(vec3{1.5f, 6.f, 0.2f});
+  EXPECT_NEAR(pixel(r.image, bx, by, 0), std::min(255, static_cast<int>((0.1f + ndotl) * 255 + 0.5f)), 3);
+  // With shadows off, the point under the sphere is lit.
+  Scene lit = must_load(std::string(text).replace(std::string(text).find("\"hard\""), 6, "\"none\""));
+  RenderResult r2 = render(lit, tape, {});
+  EXPECT_GT(pixel(r2.image, ux, uy, 0), 200);
+}
+
+TEST(Render, CylindricalProjectionIsTheThesisFormulaWithAtan2) {
+  // (u, v) = 0.5 (atan2(p.x, p.z) / pi + 1, p.y + 1).
+  struct Case {
+    vec3 p;
+    float u, v;
+  } cases[] = {
+      {{0, 0, 1}, 0.5f, 0.5f},     {{1, 0, 0}, 0.75f, 0.5f},   {{-1, 0, 0}, 0.25f, 0.5f},
+      {{0, 1, -1}, 1.f, 1.f},      {{1, -1, 1}, 0.625f, 0.f},  {{-2, 0.5f, -2}, 0.125f, 0.75f},
+  };
+  for (const Case& c : cases) {
+    vec2 uv = project_uv(Projection::Cylindrical, c.p);
+    EXPECT_NEAR(uv.x, c.u, 1e-6f) << c.p.x << "," << c.p.y << "," << c.p.z;
+    EXPECT_NEAR(uv.y, c.v, 1e-6f);
+  }
+  // Random points: against the formula written out here.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-3.f, 3.f);
+  for (int i = 0; i < 200; ++i) {
+    vec3 p{U(rng), U(rng), U(rng)};
+    vec2 uv = project_uv(Projection::Cylindrical, p);
+    EXPECT_NEAR(uv.x, 0.5f * (std::atan2(p.x, p.z) / 3.14159265f + 1.f), 1e-5f);
+    EXPECT_NEAR(uv.y, 0.5f * (p.y + 1.f), 1e-5f);
+  }
+  // checker(4) alternates between cells of 1/4 in u and v.
+  Texture t;
+  t.kind = TextureKind::Checker;
+  t.scale = 4;
+  EXPECT_EQ(texture_lookup(t, nullptr, {0.1f, 0.1f}).x, 1.f);
+  EXPECT_EQ(texture_lookup(t, nullptr, {0.3f, 0.1f}).x, 0.3f);
+  EXPECT_EQ(texture_lookup(t, nullptr, {0.3f, 0.3f}).x, 1.f);
+  EXPECT_EQ(texture_lookup(t, nullptr, {-0.1f, 0.1f}).x, 0.3f);
+}
+
+TEST(Render, NormalMethodsAgreeWithTheExactNormal) {
+  const char* shapes[] = {"sphere(1)", "box([0.6, 0.4, 0.5]).round(0.1)", "torus(0.8, 0.3)"};
+  // Worst error for h = 1e-3 on these shapes, whose curvature radius is >= 0.1: first order
+  // for forward differences; the second-order methods lose an order only where the curvature
+  // jumps (the rounded box's flat-to-round seams); the exact normal has only float error.
+  struct Method {
+    const char* name;
+    float tol;
+  } methods[] = {{"forward", 2e-2f}, {"central", 5e-3f}, {"tetrahedron", 1e-2f}, {"exact", 1e-5f}};
+  double mean_error[4] = {0, 0, 0, 0};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> U(-1.f, 1.f);
+  for (const char* shape : shapes) {
+    for (int mi = 0; mi < 4; ++mi) {
+      const Method& m = methods[mi];
+      Scene s = must_load(std::string("render { normals: \"") + m.name + "\" } scene = " + shape + ";");
+      Tape tape = compile(s);
+      PointEvaluator pe(tape);
+      GradientEvaluator ge(tape);
+      float worst = 0.f;
+      for (int i = 0; i < 100; ++i) {
+        // Project a random point onto the surface along the gradient.
+        vec3 p{U(rng), U(rng), U(rng)};
+        for (int k = 0; k < 20; ++k) {
+          Dual g = ge.eval(p);
+          p = p - normalize(g.d) * g.v;
+        }
+        float f0 = pe.eval(p);
+        vec3 exact = normalize(ge.eval(p).d);
+        vec3 n = surface_normal(pe, tape, p, f0, s.render);
+        worst = std::max(worst, length(n - exact));
+        mean_error[mi] += length(n - exact);
+      }
+      EXPECT_LT(worst, m.tol) << shape << " with " << m.name;
+    }
+  }
+  // On average the methods rank as their orders say.
+  EXPECT_LT(mean_error[3], mean_error[1]);
+  EXPECT_LT(mean_error[1], mean_error[0]);
+  EXPECT_LT(mean_error[2], mean_error[0]);
+}
+
+TEST(Render, SameBytesForAnyThreadCount) {
+  Scene s = must_load(R"(
+    render { width: 97, height: 55, samples: 4 }
+    camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
+    light { position: [3, 5, -2] }
+    light { position: [-4, 3, -1], intensity: 0.4 }
+    material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
+    scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
+          | box([0.15, 0.5, 0.15]).twist(4).translate([-1.2, 0.5, 0]);)");
+  Tape tape = compile(s);
+  std::vector<uint8_t> ref;
+  for (int threads : {1, 2, 7}) {
+    RenderOptions o;
+    o.threads = threads;
+    RenderResult r = render(s, tape, o);
+    std::vector<uint8_t> png = encode_png(r.image, s.render.gamma);
+    ASSERT_FALSE(png.empty());
+    if (ref.empty()) ref = png;
+    else EXPECT_EQ(png, ref) << threads << " threads";
+  }
+}
+
+TEST(Render, AntiAliasingAveragesAStratifiedGrid) {
+  // A 2D half-plane edge through the middle of a pixel column: with 4 samples the edge pixels
+  // are the average of their sub-samples (grey), with 1 sample they are black or white.
+  const char* base = R"(render { width: 8, height: 8, style: "sign", gamma: 1, samples: %d }
+                        view { center: [0, 0], size: 8 }
+                        scene = field2d(p => p.x - 0.5);)";
+  char text[512];
+  std::snprintf(text, sizeof text, base, 4);
+  Scene s4 = must_load(text);
+  RenderResult r4 = render(s4, compile(s4), {});
+  // Pixel x = 4 spans world x in [0, 1]: two sub-sample columns at 0.25 (inside) and 0.75.
+  EXPECT_EQ(pixel(r4.image, 4, 3, 0), 128);
+  EXPECT_EQ(pixel(r4.image, 3, 3, 0), 0);
+  EXPECT_EQ(pixel(r4.image, 5, 3, 0), 255);
+  std::snprintf(text, sizeof text, base, 1);
+  Scene s1 = must_load(text);
+  RenderResult r1 = render(s1, compile(s1), {});
+  EXPECT_EQ(pixel(r1.image, 4, 3, 0), 255);  // the centre (0.5, y) is on the edge: f = 0, outside
+}
+
+TEST(Render, GammaEncoding) {
+  EXPECT_EQ(encode_channel(0.5f, 1.f), 128);
+  EXPECT_EQ(encode_channel(0.5f, 2.2f), static_cast<int>(std::pow(0.5f, 1.f / 2.2f) * 255.f + 0.5f));
+  EXPECT_EQ(encode_channel(2.f, 2.2f), 255);
+  EXPECT_EQ(encode_channel(-1.f, 2.2f), 0);
+  EXPECT_EQ(encode_channel(std::nanf(""), 1.f), 0);
+}
+
+// ---- the command line ----------------------------------------------------------------------
+
+std::string cli() { return SDFRAY_BINARY; }
+
+TEST(RenderCli, WritesAPngWithItsGamma) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  std::filesystem::create_directories(dir);
+  auto out = dir / "a.png";
+  std::filesystem::remove(out);
+  auto r = test::run(cli() + " render " + SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 64 --height 36 -o " +
+                     out.string() + " --stats --quiet");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("rays      2304 primary"), std::string::npos) << r.out;
+  std::string err;
+  auto img = read_png8(out.string(), &err);
+  ASSERT_TRUE(img) << err;
+  EXPECT_EQ(img->width, 64);
+  EXPECT_EQ(img->height, 36);
+}
+
+TEST(RenderCli, ErrorsHaveTheirExitCodes) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  std::filesystem::create_directories(dir);
+  const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
+  auto missing = test::run(cli() + " render /nonexistent/x.sdfr -o " + (dir / "m.png").string());
+  EXPECT_EQ(missing.status, 66) << missing.out;
+  EXPECT_NE(missing.out.find("/nonexistent/x.sdfr: error: cannot open the file"), std::string::npos) << missing.out;
+  auto unwritable = test::run(cli() + " render " + scene + " --width 16 --height 9 -o /nonexistent/dir/out.png");
+  EXPECT_EQ(unwritable.status, 73) << unwritable.out;
+  auto bad_key = test::run(cli() + " render " + scene + " --set epsilom=1e-4 -o " + (dir / "k.png").string());
+  EXPECT_EQ(bad_key.status, 64) << bad_key.out;
+  EXPECT_NE(bad_key.out.find("unknown setting `epsilom`; did you mean `epsilon`?"), std::string::npos) << bad_key.out;
+  auto bad_value = test::run(cli() + " render " + scene + " --set max_steps=-3 -o " + (dir / "v.png").string());
+  EXPECT_EQ(bad_value.status, 65) << bad_value.out;
+  EXPECT_NE(bad_value.out.find("`max_steps` must be in [1, 1000000], got -3"), std::string::npos) << bad_value.out;
+  auto huge = test::run(cli() + " render " + scene + " --width 100000 -o " + (dir / "h.png").string());
+  EXPECT_EQ(huge.status, 65) << huge.out;
+  auto bad_flag = test::run(cli() + " render " + scene + " --frobnicate");
+  EXPECT_EQ(bad_flag.status, 64) << bad_flag.out;
+  // No output is left behind by a failed render.
+  EXPECT_FALSE(std::filesystem::exists(dir / "k.png"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "v.png"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "h.png"));
+  for (auto& e : std::filesystem::directory_iterator(dir))
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  std::filesystem::create_directories(dir);
+  auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 32 --height 18 " +
+                     "--set eye=[0,20,-4] --set max_steps=4 --json --quiet -o " + (dir / "s.png").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;
+}
+
+TEST(RenderCli, PixelTracePrintsEveryStep) {
+  auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 64 --height 36 --pixel 32,30");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("step    1  p = (0, 1.5, -4)  t = 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("hit after"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace sdfray
