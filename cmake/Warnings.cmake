@@ -2,6 +2,9 @@
 add_library(sdfray_warnings INTERFACE)
 target_compile_options(sdfray_warnings INTERFACE -Wall -Wextra -Wshadow=local -Werror=switch
   -Wno-missing-field-initializers)
+# sqrt and friends never set errno here, which lets the lane loops of the batch evaluator
+# vectorise; results are unchanged (IEEE semantics are kept: no -ffast-math).
+target_compile_options(sdfray_warnings INTERFACE -fno-math-errno)
 
 if(SDFRAY_NATIVE)
   include(CheckCXXCompilerFlag)

@@ -49,8 +49,17 @@ void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, 
       case Op::Abs: SDFRAY_LANES(std::fabs(a[i])) break;
       case Op::Sqrt: SDFRAY_LANES(std::sqrt(a[i])) break;
       case Op::Square: SDFRAY_LANES(a[i] * a[i]) break;
-      case Op::Sin: SDFRAY_LANES(std::sin(a[i])) break;
-      case Op::Cos: SDFRAY_LANES(std::cos(a[i])) break;
+      case Op::Sin:
+        // The vectorised polynomial for every lane, then the library for the huge arguments.
+        SDFRAY_LANES(sin_reduced(a[i]))
+        for (int i = 0; i < n; ++i)
+          if (!(std::fabs(a[i]) <= kTrigReduceLimit)) o[i] = std::sin(a[i]);
+        break;
+      case Op::Cos:
+        SDFRAY_LANES(cos_reduced(a[i]))
+        for (int i = 0; i < n; ++i)
+          if (!(std::fabs(a[i]) <= kTrigReduceLimit)) o[i] = std::cos(a[i]);
+        break;
       case Op::Tan: SDFRAY_LANES(std::tan(a[i])) break;
       case Op::Asin: SDFRAY_LANES(std::asin(a[i])) break;
       case Op::Acos: SDFRAY_LANES(std::acos(a[i])) break;

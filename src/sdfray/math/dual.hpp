@@ -50,8 +50,8 @@ SDFRAY_HD inline Dual sqrt(Dual a) {
   return chain(a, s, s > 0.f ? 0.5f / s : 0.f);
 }
 SDFRAY_HD inline Dual square(Dual a) { return chain(a, a.v * a.v, 2.f * a.v); }
-SDFRAY_HD inline Dual sin(Dual a) { return chain(a, std::sin(a.v), std::cos(a.v)); }
-SDFRAY_HD inline Dual cos(Dual a) { return chain(a, std::cos(a.v), -std::sin(a.v)); }
+SDFRAY_HD inline Dual sin(Dual a) { return chain(a, sdfray::sin(a.v), sdfray::cos(a.v)); }
+SDFRAY_HD inline Dual cos(Dual a) { return chain(a, sdfray::cos(a.v), -sdfray::sin(a.v)); }
 SDFRAY_HD inline Dual tan(Dual a) {
   float t = std::tan(a.v);
   return chain(a, t, 1.f + t * t);

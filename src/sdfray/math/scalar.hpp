@@ -27,8 +27,48 @@ SDFRAY_HD inline float max(float a, float b) {
 SDFRAY_HD inline float abs(float a) { return std::fabs(a); }
 SDFRAY_HD inline float sqrt(float a) { return std::sqrt(a); }
 SDFRAY_HD inline float square(float a) { return a * a; }
-SDFRAY_HD inline float sin(float a) { return std::sin(a); }
-SDFRAY_HD inline float cos(float a) { return std::cos(a); }
+// sin and cos: Cody-Waite reduction by pi/2 and minimax polynomials on [-pi/4, pi/4] (the
+// coefficients of Cephes' sinf/cosf), branch-free so that loops over lanes vectorise, and the
+// same in every evaluator so that they agree bit for bit. Within 2 ulp of the true value for
+// |a| <= kTrigReduceLimit; beyond it (where a float has no fractional digits left) the C
+// library's reduction takes over.
+constexpr float kTrigReduceLimit = 65536.f;
+SDFRAY_HD inline void sincos_reduced(float a, float* s, float* c) {
+  const float q = std::nearbyint(a * 0.636619772367581343f);  // a / (pi/2)
+  float r = std::fma(-q, 1.57079637050628662109375f, a);      // pi/2, high part
+  r = std::fma(-q, -4.37113900018624283e-8f, r);              // pi/2, low part
+  r = q == 0.f ? a : r;                                       // keeps the sign of -0
+  const float z = r * r;
+  const float sr = std::fma(std::fma(std::fma(-1.9515295891e-4f, z, 8.3321608736e-3f), z, -1.6666654611e-1f) * z, r, r);
+  const float cr = std::fma(std::fma(std::fma(2.443315711809948e-5f, z, -1.388731625493765e-3f), z,
+                                     4.166664568298827e-2f) * z, z, std::fma(-0.5f, z, 1.f));
+  const int quadrant = static_cast<int>(q) & 3;
+  const float ss = (quadrant & 1) ? cr : sr, cc = (quadrant & 1) ? sr : cr;
+  *s = (quadrant & 2) ? -ss : ss;
+  *c = ((quadrant + 1) & 2) ? -cc : cc;
+}
+SDFRAY_HD inline float sin_reduced(float a) {
+  float s, c;
+  sincos_reduced(a, &s, &c);
+  return s;
+}
+SDFRAY_HD inline float cos_reduced(float a) {
+  float s, c;
+  sincos_reduced(a, &s, &c);
+  return c;
+}
+SDFRAY_HD inline float sin(float a) {
+  if (!(std::fabs(a) <= kTrigReduceLimit)) return std::sin(a);
+  float s, c;
+  sincos_reduced(a, &s, &c);
+  return s;
+}
+SDFRAY_HD inline float cos(float a) {
+  if (!(std::fabs(a) <= kTrigReduceLimit)) return std::cos(a);
+  float s, c;
+  sincos_reduced(a, &s, &c);
+  return c;
+}
 SDFRAY_HD inline float tan(float a) { return std::tan(a); }
 SDFRAY_HD inline float asin(float a) { return std::asin(a); }
 SDFRAY_HD inline float acos(float a) { return std::acos(a); }
