@@ -24,6 +24,8 @@ add_library(sdfray_core STATIC
   src/sdfray/eval/point.cpp
   src/sdfray/eval/gradient.cpp
   src/sdfray/shapes/registry.cpp
+  src/sdfray/shapes/catalog_3d.cpp
+  src/sdfray/shapes/catalog_2d.cpp
   src/sdfray/scene/shape.cpp
   src/sdfray/scene/scene.cpp
   src/sdfray/scene/lower.cpp

@@ -309,3 +309,63 @@ TEST(RenderCli, PixelTracePrintsEveryStep) {
 
 }  // namespace
 }  // namespace sdfray
+
+namespace sdfray {
+namespace {
+
+TEST(Render, ImageTextureThroughThePlanarProjection) {
+  // A 2 x 2 texture, written with gamma 1 so its bytes are its linear values.
+  Image8 tex;
+  tex.width = tex.height = 2;
+  tex.rgb = {200, 0, 0, /**/ 0, 200, 0, /**/ 0, 0, 200, /**/ 100, 100, 100};
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_texture";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "tex.png").string();
+  ASSERT_FALSE(write_image(path, tex, 1.f));
+  Scene s = test::must_load(std::string(R"(
+    render { width: 64, height: 64, gamma: 1 }
+    camera { eye: [0.5, 5, 0.5], target: [0.5, 0, 0.5], up: [0, 0, 1], fov: 12deg }
+    ambient 1
+    material tx { color: [1, 1, 1], diffuse: 0, specular: 0, texture: image(")") + path + R"("), projection: planar }
+    scene = plane([0, 1, 0], 0).material(tx);)");
+  RenderResult r = render(s, compile(s), {});
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  CameraRays cam(s.camera, 64, 64);
+  // (u, v) = (x, z); v = 0 is the image's bottom row. Texel centres sit at u, v = 0.25, 0.75.
+  struct Probe {
+    vec3 p;
+    uint8_t rgb[3];
+  } probes[] = {{{0.25f, 0, 0.75f}, {200, 0, 0}}, {{0.75f, 0, 0.75f}, {0, 200, 0}},
+                {{0.25f, 0, 0.25f}, {0, 0, 200}}, {{0.75f, 0, 0.25f}, {100, 100, 100}}};
+  for (const Probe& pr : probes) {
+    auto [x, y] = project(cam, pr.p);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(pixel(r.image, x, y, c), pr.rgb[c], 12) << pr.p.x << "," << pr.p.z << " c" << c;
+  }
+}
+
+TEST(Render, SoftShadowsHaveAPenumbra) {
+  const char* text = R"(
+    render { width: 120, height: 90, gamma: 1, shadows: "soft", shadow_softness: 4 }
+    camera { eye: [1.2, 1, -5], target: [1.2, 0, 1], fov: 40deg }
+    ambient 0.0
+    light { position: [0, 4, 0] }
+    material floor { color: [1, 1, 1], specular: 0 }
+    scene = plane([0, 1, 0], 0).material(floor) | box([0.3, 0.02, 3]).translate([0, 2, 0]);)";
+  Scene s = test::must_load(text);
+  RenderResult r = render(s, compile(s), {});
+  CameraRays cam(s.camera, 120, 90);
+  // Under the plank: dark; far from it: lit; between: some values strictly in between.
+  auto [ux, uy] = project(cam, {0.f, 0.f, 1.f});
+  auto [lx, ly] = project(cam, {2.5f, 0.f, 1.f});
+  EXPECT_LT(pixel(r.image, ux, uy, 0), 30);
+  EXPECT_GT(pixel(r.image, lx, ly, 0), 150);
+  int between = 0;
+  for (int x = ux; x < lx; ++x) {
+    int v = pixel(r.image, x, uy, 0);
+    between += v > 40 && v < 140;
+  }
+  EXPECT_GE(between, 3) << "no penumbra between the umbra and the lit floor";
+}
+
+}  // namespace
+}  // namespace sdfray

@@ -648,7 +648,17 @@ void Evaluator::apply_block(const Stmt& s, const EnvPtr& env) {
   }
 }
 
+namespace {
+// A `=>` function bound to a name closes over the scope that holds the name: a cycle of
+// shared_ptrs, which would leak the scope and everything in it. Released when a run ends.
+struct ReleaseNames {
+  Env& globals;
+  ~ReleaseNames() { globals.vars.clear(); }
+};
+}  // namespace
+
 Scene Evaluator::run(const Program& prog) {
+  ReleaseNames release{*globals_};
   std::set<StmtKind> once;
   const Stmt* scene_stmt = nullptr;
   auto run_statement = [&](const Stmt& s) {
@@ -794,6 +804,7 @@ Scene Evaluator::override_setting(Scene scene, const Stmt& block) {
 }
 
 Scene Evaluator::run_expression(const Ast& expr) {
+  ReleaseNames release{*globals_};
   Value v;
   try {
     v = eval(expr, globals_);

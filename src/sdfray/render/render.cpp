@@ -80,16 +80,23 @@ namespace {
 
 // The packet marcher: the same loop as march(), for up to kLanes rays at once; rays that stop
 // leave the packet, so each batch evaluation covers only live rays.
+//
+// With `penumbra`, the rays are shadow rays: penumbra[i] receives the light's visibility in
+// [0, 1] by Quilez's improved soft-shadow estimate (2018): at each step the closest approach to
+// the occluder is estimated from two consecutive distances, and the visibility is the smallest
+// k * (that distance) / (distance along the ray) seen; a hit gives 0.
 void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const float* tmax,
-                  const RenderSettings& s, MarchResult* out) {
+                  const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   constexpr int L = BatchEvaluator::kLanes;
-  alignas(64) float x[L], y[L], z[L], f[L], t[L];
+  alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L];
   int live[L];
   int count = n;
   for (int i = 0; i < n; ++i) {
     live[i] = i;
     t[i] = 0.f;
+    prev[i] = 1e20f;
     out[i] = MarchResult{};
+    if (penumbra) penumbra[i] = 1.f;
   }
   for (int step = 0; step < s.max_steps && count > 0; ++step) {
     for (int k = 0; k < count; ++k) {
@@ -109,7 +116,15 @@ void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const
       if (is_hit(f[k], s)) {
         r.t = t[i];
         r.reason = Termination::Hit;
+        if (penumbra) penumbra[i] = 0.f;
         continue;
+      }
+      if (penumbra) {
+        const float h = f[k];
+        const float yy = h * h / (2.f * prev[i]);
+        const float dd = std::sqrt(std::max(h * h - yy * yy, 0.f));
+        penumbra[i] = std::min(penumbra[i], s.shadow_softness * dd / std::max(1e-6f, t[i] - yy));
+        prev[i] = h;
       }
       t[i] += f[k] * s.relaxation;
       if (t[i] >= tmax[i]) {
@@ -301,19 +316,21 @@ struct Worker {
         stmax[nl] = dist;
         lit[nl++] = i;
       }
-      bool visible[L];
-      for (int k = 0; k < nl; ++k) visible[k] = true;
+      float visible[L];
+      for (int k = 0; k < nl; ++k) visible[k] = 1.f;
       if (s.shadows != ShadowMode::None && nl > 0) {
         MarchResult sh[L];
-        march_packet(batch, nl, so, sd, stmax, s, sh);
+        const bool soft = s.shadows == ShadowMode::Soft;
+        march_packet(batch, nl, so, sd, stmax, s, sh, soft ? visible : nullptr);
         stats.shadow_rays += nl;
         for (int k = 0; k < nl; ++k) {
           stats.shadow_steps += sh[k].steps;
-          visible[k] = sh[k].reason != Termination::Hit;
+          if (!soft) visible[k] = sh[k].reason == Termination::Hit ? 0.f : 1.f;
+          else visible[k] = std::clamp(visible[k], 0.f, 1.f);
         }
       }
       for (int k = 0; k < nl; ++k) {
-        if (!visible[k]) continue;
+        if (!(visible[k] > 0.f)) continue;
         int i = lit[k];
         const Material& m = material(mat[i].id);
         vec3 l = sd[k];
@@ -321,7 +338,8 @@ struct Worker {
         vec3 r = nrm[i] * (2.f * nl_dot) - l;
         float rv = std::clamp(dot(r, -dir[i]), 0.f, 1.f);
         float spec = m.specular > 0.f ? std::pow(rv, std::exp2(m.shininess)) : 0.f;
-        intensity[i] = intensity[i] + light.color * (light.intensity * (m.diffuse * nl_dot + m.specular * spec));
+        intensity[i] = intensity[i] +
+                       light.color * (visible[k] * light.intensity * (m.diffuse * nl_dot + m.specular * spec));
       }
     }
     for (int k = 0; k < nh; ++k) {

@@ -40,14 +40,9 @@ std::string PrimitiveDef::signature() const {
   return s + ')';
 }
 
-namespace {
-
-#define SDFRAY_PRIM(S) &prim::S::f<float>, &prim::S::f<Dual>, &prim::S::f<Sym>
-
-using P = ParamType;
-
-const std::vector<PrimitiveDef>& table() {
-  static const std::vector<PrimitiveDef> defs = {
+void append_thesis_primitives(std::vector<PrimitiveDef>& defs) {
+  using P = ParamType;
+  std::vector<PrimitiveDef> thesis = {
       {"circle", 2, {{"r", P::Number, "radius"}}, true, 1.f, "disc of radius r",
        SDFRAY_PRIM(Circle)},
       {"box", 2, {{"b", P::Vec2, "half-size"}}, true, 1.f, "rectangle of half-size b",
@@ -70,6 +65,19 @@ const std::vector<PrimitiveDef>& table() {
       {"cylinder", 3, {{"r", P::Number, "radius"}}, true, 1.f, "infinite cylinder along y",
        SDFRAY_PRIM(Cylinder)},
   };
+  defs.insert(defs.end(), thesis.begin(), thesis.end());
+}
+
+namespace {
+
+const std::vector<PrimitiveDef>& table() {
+  static const std::vector<PrimitiveDef> defs = [] {
+    std::vector<PrimitiveDef> d;
+    append_thesis_primitives(d);
+    append_catalog_primitives_3d(d);
+    append_catalog_primitives_2d(d);
+    return d;
+  }();
   return defs;
 }
 

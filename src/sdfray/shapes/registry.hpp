@@ -59,7 +59,15 @@ inline Sym PrimitiveDef::eval<Sym>(const vec<3, Sym>& p, const float* a) const {
   return eval_sym(p, a);
 }
 
+// Instantiates a primitive struct's generic formula for every number type.
+#define SDFRAY_PRIM(S) &prim::S::f<float>, &prim::S::f<Dual>, &prim::S::f<Sym>
+
 std::span<const PrimitiveDef> primitives();
+// The parts of the table: the thesis set (registry.cpp) and the rest of the catalog
+// (catalog_3d.cpp, catalog_2d.cpp).
+void append_thesis_primitives(std::vector<PrimitiveDef>& defs);
+void append_catalog_primitives_3d(std::vector<PrimitiveDef>& defs);
+void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs);
 // Every definition of that name (a 2D and a 3D one share `box`, `segment`).
 std::vector<const PrimitiveDef*> find_primitives(std::string_view name);
 

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""sdfray's benchmark table. Builds Release (through ./sdfray), builds the baselines beside it,
+and measures each row against its baseline in the same run, alternating the programs so that
+machine noise falls on both. Outputs are checked: a fast wrong image does not count.
+
+Usage: bench/run.py [--runs N] [--only thesis]
+Prints a Markdown table (paste it into bench/README.md with the machine and the date).
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SHARED = os.path.join(os.path.dirname(ROOT), "shared")
+BUILD = os.path.join(ROOT, "build")
+BENCH_BUILD = os.path.join(BUILD, "bench")
+SDFRAY = os.path.join(BUILD, "sdfray")
+
+
+def sh(cmd, **kw):
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw)
+
+
+def timed(cmd):
+    """Runs cmd under /usr/bin/time; returns (stdout, peak RSS in MiB)."""
+    r = subprocess.run(["/usr/bin/time", "-f", "%M"] + cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"failed: {' '.join(cmd)}\n{r.stdout}{r.stderr}")
+    rss_kib = int(r.stderr.strip().splitlines()[-1])
+    return r.stdout, rss_kib / 1024.0
+
+
+def read_ppm(path):
+    with open(path, "rb") as f:
+        data = f.read()
+    parts = data.split(b"\n", 3)
+    w, h = map(int, parts[1].split())
+    return w, h, parts[3]
+
+
+def compare(a, b):
+    """(mean absolute difference in levels, share of pixels off by more than 2 levels)."""
+    wa, ha, pa = read_ppm(a)
+    wb, hb, pb = read_ppm(b)
+    assert (wa, ha) == (wb, hb), "image sizes differ"
+    total = 0
+    off = 0
+    for i in range(0, len(pa), 3):
+        d0 = abs(pa[i] - pb[i]); d1 = abs(pa[i + 1] - pb[i + 1]); d2 = abs(pa[i + 2] - pb[i + 2])
+        total += d0 + d1 + d2
+        if max(d0, d1, d2) > 2:
+            off += 1
+    return total / len(pa), off / (wa * ha)
+
+
+def build():
+    sh([os.path.join(ROOT, "sdfray"), "--version"])
+    os.makedirs(BENCH_BUILD, exist_ok=True)
+    thesis = os.path.join(SHARED, "bench", "thesis")
+    native = os.path.join(BENCH_BUILD, "native_thesis")
+    glsl = os.path.join(BENCH_BUILD, "glsl_thesis")
+    if not os.path.exists(native):
+        sh(["c++", "-O3", "-march=native", "-std=c++20", "-pthread",
+            os.path.join(thesis, "native_thesis.cpp"), "-o", native])
+    if not os.path.exists(glsl):
+        sh(["c++", "-O2", "-std=c++20", os.path.join(thesis, "glsl_thesis.cpp"), "-o", glsl,
+            "-lEGL", "-lGLESv2"])
+    return native, glsl
+
+
+def sdfray_render(scene, out, args):
+    stdout, rss = timed([SDFRAY, "render", scene, "-o", out, "--json", "--quiet"] + args)
+    j = json.loads(stdout)
+    return j["seconds"] * 1000.0, j, rss
+
+
+def row_thesis(runs, tmp, native, glsl):
+    thesis = os.path.join(SHARED, "bench", "thesis")
+    scene = os.path.join(thesis, "thesis.sdfr")
+    frag = os.path.join(thesis, "thesis.frag")
+    t_sdf, t_nat, t_glsl, t_sdf1 = [], [], [], []
+    env = dict(os.environ, LP_NUM_THREADS="2")
+    stats = rss = rss_nat = rss_glsl = None
+    for _ in range(runs):
+        ms, stats, rss = sdfray_render(scene, f"{tmp}/sdfray.ppm", ["--threads", "2"])
+        t_sdf.append(ms)
+        ms1, _, _ = sdfray_render(scene, f"{tmp}/sdfray1.ppm", ["--threads", "1"])
+        t_sdf1.append(ms1)
+        out, rss_nat = timed([native, "1280", "720", "2", f"{tmp}/native.ppm"])
+        t_nat.append(float(out.split()[-1]))
+        r = subprocess.run(["/usr/bin/time", "-f", "%M", glsl, frag, "1280", "720", "5", f"{tmp}/glsl.ppm"],
+                           capture_output=True, text=True, env=env)
+        if r.returncode != 0:
+            sys.exit("glsl baseline failed:\n" + r.stderr)
+        t_glsl.append(float(r.stdout.split()[-1]))
+        rss_glsl = int(r.stderr.strip().splitlines()[-1]) / 1024.0
+    mean_n, off_n = compare(f"{tmp}/sdfray.ppm", f"{tmp}/native.ppm")
+    mean_g, off_g = compare(f"{tmp}/sdfray.ppm", f"{tmp}/glsl.ppm")
+    ok = mean_n <= 0.05 and off_n <= 0.001 and mean_g <= 0.05 and off_g <= 0.001
+    same_bytes = open(f"{tmp}/sdfray.ppm", "rb").read() == open(f"{tmp}/sdfray1.ppm", "rb").read()
+    m_sdf, m_nat, m_glsl, m_sdf1 = (statistics.median(x) for x in (t_sdf, t_nat, t_glsl, t_sdf1))
+    steps = f"{stats['mean_steps_primary']:.1f} / {stats['mean_steps_shadow']:.1f}"
+    rows = [
+        ("thesis 1280x720, sdfray, 2 threads", f"{m_sdf:.0f}", steps, f"{rss:.0f}",
+         f"image vs native: mean {mean_n:.4f}, >2: {100*off_n:.3f} %; vs GLSL: mean {mean_g:.4f}, >2: {100*off_g:.3f} %"
+         + ("" if ok else "  **MISMATCH**")),
+        ("thesis, scalar C++ port (native_thesis), 2 threads", f"{m_nat:.0f}", "", f"{rss_nat:.0f}",
+         f"sdfray is {m_nat / m_sdf:.2f}x faster (target 6x)"),
+        ("thesis, GLSL on llvmpipe, 2 threads", f"{m_glsl:.0f}", "", f"{rss_glsl:.0f}",
+         f"sdfray is {m_glsl / m_sdf:.2f}x faster (target 1x)"),
+        ("thesis, sdfray, 1 thread", f"{m_sdf1:.0f}", steps, "",
+         f"2 threads {m_sdf1 / m_sdf:.2f}x faster than 1 (target 1.8x); same bytes: {same_bytes}"),
+    ]
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args()
+    if not os.path.isdir(SHARED):
+        sys.exit(f"the benchmark inputs are missing: {SHARED}")
+    native, glsl = build()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = row_thesis(args.runs, tmp, native, glsl)
+    print("| workload | median ms | steps per ray (primary / shadow) | peak RSS MiB | check and ratio |")
+    print("|---|---:|---:|---:|---|")
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+
+
+if __name__ == "__main__":
+    main()
