@@ -38,6 +38,7 @@ add_library(sdfray_core STATIC
   src/sdfray/util/bigstack.cpp
   src/sdfray/eval/batch.cpp
   src/sdfray/render/render.cpp
+  src/sdfray/check/lipschitz.cpp
   src/sdfray/io/image.cpp
 )
 add_library(sdfray::core ALIAS sdfray_core)

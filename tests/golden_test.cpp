@@ -37,7 +37,7 @@ TEST_P(Golden, MatchesReference) {
   ASSERT_FALSE(apply_setting(scene, "height", "90"));
   RenderOptions opts;
   opts.threads = 2;
-  RenderResult res = render(scene, compile(scene), opts);
+  RenderResult res = render(scene, opts);
   ASSERT_TRUE(res.error.empty()) << res.error;
   const std::string name = scene_path.stem().string();
   const fs::path ref_path = fs::path(SDFRAY_SOURCE_DIR) / "tests" / "golden" / (name + ".png");

@@ -40,7 +40,7 @@ TEST(Render, HeadOnSphereDepthNormalAndPhong) {
   EXPECT_NEAR(n.y, 0.f, 1e-3f);
   EXPECT_NEAR(n.z, -1.f, 1e-3f);
   // Light at the eye: n.l = 1, r.v = 1, so colour = 0.5 * (0.1 * 1 + 0.5 * 1 + 0.5 * 1^(2^3)).
-  RenderResult r = render(s, tape, {});
+  RenderResult r = render(s, {});
   const float expected = 0.5f * (0.1f + 0.5f + 0.5f);
   const int byte = static_cast<int>(expected * 255.f + 0.5f);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(pixel(r.image, 32, 32, c), byte, 1) << "channel " << c;
@@ -96,7 +96,7 @@ TEST(Render, HardShadowUnderASphere) {
     scene = plane([0, 1, 0], 0).material(floor) | sphere(0.5).translate([0, 1.5, 0]);)";
   Scene s = must_load(text);
   Tape tape = compile(s);
-  RenderResult r = render(s, tape, {});
+  RenderResult r = render(s, {});
   CameraRays cam(s.camera, 160, 120);
   // Directly under the sphere (seen past it) the floor gets only the ambient term.
   auto [ux, uy] = project(cam, {0.f, 0.f, 0.2f});
@@ -115,7 +115,7 @@ TEST(Render, HardShadowUnderASphere) {
   EXPECT_NEAR(pixel(r.image, bx, by, 0), std::min(255, static_cast<int>((0.1f + ndotl) * 255 + 0.5f)), 3);
   // With shadows off, the point under the sphere is lit.
   Scene lit = must_load(std::string(text).replace(std::string(text).find("\"hard\""), 6, "\"none\""));
-  RenderResult r2 = render(lit, tape, {});
+  RenderResult r2 = render(lit, {});
   EXPECT_GT(pixel(r2.image, ux, uy, 0), 200);
 }
 
@@ -208,7 +208,7 @@ TEST(Render, SameBytesForAnyThreadCount) {
   for (int threads : {1, 2, 7}) {
     RenderOptions o;
     o.threads = threads;
-    RenderResult r = render(s, tape, o);
+    RenderResult r = render(s, o);
     std::vector<uint8_t> png = encode_png(r.image, s.render.gamma);
     ASSERT_FALSE(png.empty());
     if (ref.empty()) ref = png;
@@ -225,14 +225,14 @@ TEST(Render, AntiAliasingAveragesAStratifiedGrid) {
   char text[512];
   std::snprintf(text, sizeof text, base, 4);
   Scene s4 = must_load(text);
-  RenderResult r4 = render(s4, compile(s4), {});
+  RenderResult r4 = render(s4, {});
   // Pixel x = 4 spans world x in [0, 1]: two sub-sample columns at 0.25 (inside) and 0.75.
   EXPECT_EQ(pixel(r4.image, 4, 3, 0), 128);
   EXPECT_EQ(pixel(r4.image, 3, 3, 0), 0);
   EXPECT_EQ(pixel(r4.image, 5, 3, 0), 255);
   std::snprintf(text, sizeof text, base, 1);
   Scene s1 = must_load(text);
-  RenderResult r1 = render(s1, compile(s1), {});
+  RenderResult r1 = render(s1, {});
   EXPECT_EQ(pixel(r1.image, 4, 3, 0), 255);  // the centre (0.5, y) is on the edge: f = 0, outside
 }
 
@@ -328,7 +328,7 @@ TEST(Render, ImageTextureThroughThePlanarProjection) {
     ambient 1
     material tx { color: [1, 1, 1], diffuse: 0, specular: 0, texture: image(")") + path + R"("), projection: planar }
     scene = plane([0, 1, 0], 0).material(tx);)");
-  RenderResult r = render(s, compile(s), {});
+  RenderResult r = render(s, {});
   ASSERT_TRUE(r.error.empty()) << r.error;
   CameraRays cam(s.camera, 64, 64);
   // (u, v) = (x, z); v = 0 is the image's bottom row. Texel centres sit at u, v = 0.25, 0.75.
@@ -352,7 +352,7 @@ TEST(Render, SoftShadowsHaveAPenumbra) {
     material floor { color: [1, 1, 1], specular: 0 }
     scene = plane([0, 1, 0], 0).material(floor) | box([0.3, 0.02, 3]).translate([0, 2, 0]);)";
   Scene s = test::must_load(text);
-  RenderResult r = render(s, compile(s), {});
+  RenderResult r = render(s, {});
   CameraRays cam(s.camera, 120, 90);
   // Under the plank: dark; far from it: lit; between: some values strictly in between.
   auto [ux, uy] = project(cam, {0.f, 0.f, 1.f});

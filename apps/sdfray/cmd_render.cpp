@@ -11,6 +11,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
+#include "sdfray/check/lipschitz.hpp"
 #include "sdfray/ir/builder.hpp"
 #include "sdfray/render/render.hpp"
 
@@ -81,15 +82,18 @@ int run_render(const RenderCliOptions& o) {
   }
   for (const auto& [k, v] : overrides)
     if (auto err = apply_setting(scene, k, v)) return report(*err);
-  Tape tape;
+  MarchingField field;
   try {
-    tape = compile(scene);
+    field = prepare_marching(scene);
   } catch (const TapeTooLarge& e) {
     Diagnostic d;
     d.file = scene.source_name;
     d.message = e.what();
     return report(d);
   }
+  const Tape& tape = field.tape;
+  scene.render.relaxation = field.relaxation;
+  scene.render.relaxation_auto = false;
   if (!o.pixel.empty()) return trace_pixel(scene, tape, o.pixel);
 
   RenderOptions ro;
@@ -108,7 +112,7 @@ int run_render(const RenderCliOptions& o) {
       std::fflush(stderr);
     };
   }
-  RenderResult res = render(scene, tape, ro);
+  RenderResult res = render_tape(scene, tape, field.relaxation, ro);
   if (!res.error.empty()) {
     Diagnostic d;
     d.file = scene.source_name;
@@ -138,6 +142,8 @@ int run_render(const RenderCliOptions& o) {
     j["mean_steps_shadow"] = st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0;
     j["max_steps"] = st.max_steps_seen;
     j["tape_size"] = tape.size();
+    j["relaxation"] = field.relaxation;
+    j["lipschitz"] = field.lipschitz.bound;
     j["reasons"] = {{"hit", st.reasons[0] / prim}, {"max_distance", st.reasons[1] / prim},
                     {"max_steps", st.reasons[2] / prim}};
     std::puts(j.dump(2).c_str());
@@ -147,6 +153,10 @@ int run_render(const RenderCliOptions& o) {
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
+    s += fmt::format("marching  k = {:.4g}{}\n", field.relaxation,
+                     field.normalized ? " (auto: Lipschitz-normalised field)"
+                     : field.lipschitz.estimated ? fmt::format(" (auto: 1/L, L = {:.4g} estimated)", field.lipschitz.bound)
+                                                     : "");
     s += fmt::format("rays      {} primary, {} shadow\n", st.primary_rays, st.shadow_rays);
     s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,
                      st.max_steps_seen, st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0);

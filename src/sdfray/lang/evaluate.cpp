@@ -500,10 +500,18 @@ void Evaluator::apply_block(const Stmt& s, const EnvPtr& env) {
           {"max_steps", [&](const SettingCtx& c) { r.max_steps = c.integer(1, 1'000'000); }},
           {"relaxation",
            [&](const SettingCtx& c) {
-             if (c.f.value->kind == AstKind::String && c.f.value->text == "auto")
-               c.ev.fail(c.f.value->loc, "`relaxation: \"auto\"` needs Lipschitz tracking, which this "
-                                         "version does not have: give k in (0, 1]");
+             // "auto" (the default): steps of f / L, L the field's Lipschitz bound.
+             const Ast& v = *c.f.value;
+             if ((v.kind == AstKind::String || (v.kind == AstKind::Ident && !c.env->find(v.text))) &&
+                 v.text == "auto") {
+               r.relaxation_auto = true;
+               return;
+             }
+             if (v.kind == AstKind::String)
+               c.ev.fail(v.loc, fmt::format("`relaxation` must be \"auto\" or a number in (0, 1], got \"{}\"{}",
+                                            v.text, did_you_mean(v.text, {"auto"})));
              r.relaxation = c.number(0.f, 1.f, true);
+             r.relaxation_auto = false;
            }},
           {"hit",
            [&](const SettingCtx& c) { r.hit = c.choice({"abs", "positive"}) == "abs" ? HitTest::Abs : HitTest::Positive; }},

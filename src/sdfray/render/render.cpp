@@ -7,6 +7,7 @@
 #include <memory>
 #include <thread>
 
+#include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
 
 namespace sdfray {
@@ -461,8 +462,16 @@ struct Worker {
 
 }  // namespace
 
-RenderResult render(const Scene& scene, const Tape& tape, const RenderOptions& opts) {
+RenderResult render(const Scene& scene, const RenderOptions& opts) {
+  MarchingField m = prepare_marching(scene);
+  return render_tape(scene, m.tape, m.relaxation, opts);
+}
+
+RenderResult render_tape(const Scene& original, const Tape& tape, float relaxation, const RenderOptions& opts) {
   RenderResult result;
+  Scene scene = original;
+  scene.render.relaxation = relaxation;
+  scene.render.relaxation_auto = false;
   const RenderSettings& s = scene.render;
   auto t0 = std::chrono::steady_clock::now();
   // Textures: read once.

@@ -76,7 +76,10 @@ struct RenderResult {
   std::string error;  // e.g. an unreadable texture; image is empty then
 };
 
-RenderResult render(const Scene& scene, const Tape& tape, const RenderOptions& opts);
+// Renders with the marching field of prepare_marching (check/lipschitz.hpp).
+RenderResult render(const Scene& scene, const RenderOptions& opts);
+// Renders `tape` (the scene's field, possibly normalised) stepping by k = `relaxation`.
+RenderResult render_tape(const Scene& scene, const Tape& tape, float relaxation, const RenderOptions& opts);
 
 // The 8-bit value of a linear intensity: clamp(v, 0, 1)^(1/gamma), rounded.
 uint8_t encode_channel(float v, float gamma);

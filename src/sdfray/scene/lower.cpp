@@ -5,10 +5,10 @@
 
 namespace sdfray {
 
-Tape lower(const Shape& shape) {
+Tape lower(const Shape& shape, bool lipschitz_normalized) {
   TapeBuilder b;
   vec<3, Sym> p{Sym(&b, b.var(0)), Sym(&b, b.var(1)), Sym(&b, b.var(2))};
-  Sym d = eval_shape<Sym>(shape, p);
+  Sym d = eval_shape<Sym>(shape, p, lipschitz_normalized);
   uint32_t out = d.is_const() ? b.constant(d.c) : d.id;
   return b.finish(out, shape.dim);
 }

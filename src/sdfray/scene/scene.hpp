@@ -27,8 +27,8 @@ struct RenderSettings {
   float epsilon = 1e-3f;
   float max_distance = 100.f;
   int max_steps = 256;
-  float relaxation = 1.f;
-  bool relaxation_auto = false;
+  float relaxation = 1.f;       // the thesis's k, when relaxation_auto is off
+  bool relaxation_auto = true;  // "auto": k = 1 / L (1 on exact fields)
   HitTest hit = HitTest::Abs;
   NormalMethod normals = NormalMethod::Forward;
   float normal_h = 1e-3f;
@@ -97,7 +97,7 @@ struct Scene {
 };
 
 // Lowers a shape to a tape (folded, deduplicated, dead code removed).
-Tape lower(const Shape& shape);
+Tape lower(const Shape& shape, bool lipschitz_normalized = false);
 // The scene's tape: its imported tape, or its shape lowered. Throws TapeTooLarge.
 Tape compile(const Scene& scene);
 

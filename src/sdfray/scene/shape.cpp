@@ -41,9 +41,13 @@ std::string_view node_kind_name(NodeKind kind) {
   return "?";
 }
 
-namespace {
+float twist_lipschitz(float k, float r) {
+  if (!std::isfinite(r)) return kUnknownLipschitz;
+  const float a = std::fabs(k) * r;
+  return 0.5f * (a + std::sqrt(a * a + 4.f));
+}
 
-constexpr float kUnknownLipschitz = -1.f;
+namespace {
 
 float max_child_lipschitz(const std::vector<ShapePtr>& children) {
   float l = 0.f;
@@ -65,8 +69,119 @@ ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, Sour
   s->lipschitz = def->lipschitz;
   s->exact = def->exact;
   s->loc = loc;
+  if (def->bounds) s->bounds = def->bounds(s->params.data());
+  if (def->dim == 2) s->bounds.lo.z = s->bounds.hi.z = 0.f;
   return s;
 }
+
+namespace {
+
+// The bounds of a node from its children's (conservative: may be larger than the shape).
+Bounds node_bounds(NodeKind kind, const std::vector<ShapePtr>& ch, const std::vector<float>& a, int dim) {
+  auto flat = [&](Bounds b) {
+    if (dim == 2) b.lo.z = b.hi.z = 0.f;
+    return b;
+  };
+  if (ch.empty()) return Bounds::everywhere();
+  const Bounds& c = ch[0]->bounds;
+  switch (kind) {
+    case NodeKind::Union:
+    case NodeKind::Xor: {
+      Bounds b = c;
+      for (const ShapePtr& s : ch) b = b.hull(s->bounds);
+      return b;
+    }
+    case NodeKind::SmoothUnion: {
+      Bounds b = c;
+      for (const ShapePtr& s : ch) b = b.hull(s->bounds);
+      return flat(b.expanded(a[0] * 0.25f));
+    }
+    case NodeKind::Intersection:
+    case NodeKind::SmoothIntersection: {
+      Bounds b = c;
+      for (const ShapePtr& s : ch) b = b.intersect(s->bounds);
+      return b;
+    }
+    case NodeKind::Difference:
+    case NodeKind::SmoothDifference:
+    case NodeKind::Material:
+      return c;
+    case NodeKind::Translate:
+      return {c.lo + vec3{a[0], a[1], a[2]}, c.hi + vec3{a[0], a[1], a[2]}};
+    case NodeKind::Transform:
+    case NodeKind::Reflect:
+    case NodeKind::Mirror: {
+      if (!c.finite()) return Bounds::everywhere();
+      // World points of the object's corners: p = M^T q (rotation), or the reflections.
+      Bounds b{vec3(Bounds::kInf), vec3(-Bounds::kInf)};
+      for (int i = 0; i < 8; ++i) {
+        vec3 q = c.corner(i), p;
+        if (kind == NodeKind::Transform) {
+          p = {a[0] * q.x + a[3] * q.y + a[6] * q.z, a[1] * q.x + a[4] * q.y + a[7] * q.z,
+               a[2] * q.x + a[5] * q.y + a[8] * q.z};
+        } else {
+          vec3 n{a[0], a[1], a[2]};
+          float h = kind == NodeKind::Reflect ? a[3] : 0.f;
+          p = q - n * (2.f * (dot(q, n) + h));
+          if (kind == NodeKind::Mirror) b = b.hull({q, q});
+        }
+        b = b.hull({p, p});
+      }
+      return flat(b);
+    }
+    case NodeKind::Scale:
+      return {c.lo * a[0], c.hi * a[0]};
+    case NodeKind::ScaleAxes:
+      return {c.lo * vec3{a[0], a[1], a[2]}, c.hi * vec3{a[0], a[1], a[2]}};
+    case NodeKind::Twist: {
+      float r = c.radius_about_y();
+      return {{-r, c.lo.y, -r}, {r, c.hi.y, r}};
+    }
+    case NodeKind::Bend: {
+      float r = c.radius_about_z();
+      return {{-r, -r, c.lo.z}, {r, r, c.hi.z}};
+    }
+    case NodeKind::Round:
+    case NodeKind::Onion:
+      return flat(c.expanded(a[0]));
+    case NodeKind::Elongate:
+      return flat({c.lo - vec3{a[0], a[1], a[2]}, c.hi + vec3{a[0], a[1], a[2]}});
+    case NodeKind::Repeat: {
+      Bounds b = c;
+      for (int i = 0; i < 3; ++i)
+        if (a[i] > 0.f) b.lo[i] = -Bounds::kInf, b.hi[i] = Bounds::kInf;
+      return b;
+    }
+    case NodeKind::RepeatLimited: {
+      Bounds b = c;
+      for (int i = 0; i < 3; ++i)
+        if (a[i] > 0.f) b.lo[i] -= a[i] * a[3 + i], b.hi[i] += a[i] * a[3 + i];
+      return b;
+    }
+    case NodeKind::RepeatPolar: {
+      if (dim == 2) {
+        float r = c.radius_about_z();
+        return flat({{-r, -r, 0}, {r, r, 0}});
+      }
+      float r = c.radius_about_y();
+      return {{-r, c.lo.y, -r}, {r, c.hi.y, r}};
+    }
+    case NodeKind::Extrude:
+      return {{c.lo.x, c.lo.y, -a[0]}, {c.hi.x, c.hi.y, a[0]}};
+    case NodeKind::Revolve: {
+      float r = a[0] + std::max(std::fabs(c.lo.x), std::fabs(c.hi.x));
+      return {{-r, c.lo.y, -r}, {r, c.hi.y, r}};
+    }
+    case NodeKind::Primitive:
+    case NodeKind::Field:
+    case NodeKind::Warp:
+    case NodeKind::Displace:
+      return Bounds::everywhere();
+  }
+  return Bounds::everywhere();
+}
+
+}  // namespace
 
 ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<float> params,
                    SourceLoc loc) {
@@ -90,7 +205,12 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
       s->exact = child_exact;
       break;
     case NodeKind::Revolve:
+      s->dim = 3;
+      s->exact = child_exact;
+      break;
     case NodeKind::Extrude:
+      // The box formula of (d, |z| - h) is 1-Lipschitz in those two, whose Jacobian rows are
+      // orthogonal: the bound is max(L, 1).
       s->dim = 3;
       s->exact = child_exact;
       if (lc >= 0.f) s->lipschitz = std::max(lc, 1.f);
@@ -106,13 +226,16 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
       break;
     }
     case NodeKind::Twist:
-    case NodeKind::Bend:
-      // Composed from the shape's extent in the Lipschitz tracking pass; unknown here.
-      s->lipschitz = kUnknownLipschitz;
+    case NodeKind::Bend: {
+      const Bounds& b = children[0]->bounds;
+      float f = twist_lipschitz(s->params[0], kind == NodeKind::Twist ? b.radius_about_y() : b.radius_about_z());
+      s->lipschitz = (lc < 0.f || f < 0.f) ? kUnknownLipschitz : lc * f;
       break;
+    }
     default:
       break;
   }
+  s->bounds = node_bounds(kind, children, s->params, s->dim);
   s->children = std::move(children);
   return s;
 }
@@ -197,92 +320,106 @@ T round_half_up(const T& x) {
 
 }  // namespace
 
+// The factor that brings a node's bound back to its children's (to 1 for a leaf) when the node
+// raises it: applied to every node when evaluating "Lipschitz-normalised" (relaxation "auto"),
+// it makes the whole field 1-Lipschitz while exact parts keep their exact distances.
+float normalization_factor(const Shape& s) {
+  if (!(s.lipschitz > 0.f)) return 1.f;
+  float base = 1.f;
+  for (const ShapePtr& c : s.children) base = std::max(base, c->lipschitz);
+  return s.lipschitz > base ? base / s.lipschitz : 1.f;
+}
+
+namespace {
+
+// One node over already-evaluated children (eval_shape recurses through `sub`).
 template <class T>
-T eval_shape(const Shape& s, const vec<3, T>& p) {
+T eval_node(const Shape& s, const vec<3, T>& p, bool normalized) {
   const float* a = s.params.data();
   const auto& ch = s.children;
   const T zero(0.f);
+  auto sub = [&](const Shape& c, const vec<3, T>& q) { return eval_shape(c, q, normalized); };
   switch (s.kind) {
     case NodeKind::Primitive:
       return s.prim->eval<T>(p, a);
     case NodeKind::Union: {
-      T d = eval_shape(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = min(d, eval_shape(*ch[i], p));
+      T d = sub(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = min(d, sub(*ch[i], p));
       return d;
     }
     case NodeKind::Intersection: {
-      T d = eval_shape(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = max(d, eval_shape(*ch[i], p));
+      T d = sub(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = max(d, sub(*ch[i], p));
       return d;
     }
     case NodeKind::Difference: {
-      T d = eval_shape(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = max(d, -eval_shape(*ch[i], p));
+      T d = sub(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = max(d, -sub(*ch[i], p));
       return d;
     }
     case NodeKind::Xor: {
-      T f = eval_shape(*ch[0], p), g = eval_shape(*ch[1], p);
+      T f = sub(*ch[0], p), g = sub(*ch[1], p);
       return max(min(f, g), -max(f, g));
     }
     case NodeKind::SmoothUnion: {
-      T d = eval_shape(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min(d, eval_shape(*ch[i], p), T(a[0]));
+      T d = sub(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min(d, sub(*ch[i], p), T(a[0]));
       return d;
     }
     case NodeKind::SmoothIntersection: {
-      T d = eval_shape(*ch[0], p);
+      T d = sub(*ch[0], p);
       for (size_t i = 1; i < ch.size(); ++i)
-        d = -smooth_min(-d, -eval_shape(*ch[i], p), T(a[0]));
+        d = -smooth_min(-d, -sub(*ch[i], p), T(a[0]));
       return d;
     }
     case NodeKind::SmoothDifference: {
-      T d = eval_shape(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min(-d, eval_shape(*ch[i], p), T(a[0]));
+      T d = sub(*ch[0], p);
+      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min(-d, sub(*ch[i], p), T(a[0]));
       return d;
     }
     case NodeKind::Translate:
-      return eval_shape(*ch[0], p - v3<T>(a));
+      return sub(*ch[0], p - v3<T>(a));
     case NodeKind::Transform: {
       vec<3, T> q{T(a[0]) * p.x + T(a[1]) * p.y + T(a[2]) * p.z,
                   T(a[3]) * p.x + T(a[4]) * p.y + T(a[5]) * p.z,
                   T(a[6]) * p.x + T(a[7]) * p.y + T(a[8]) * p.z};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Scale:
-      return eval_shape(*ch[0], p * T(1.f / a[0])) * T(a[0]);
+      return sub(*ch[0], p * T(1.f / a[0])) * T(a[0]);
     case NodeKind::ScaleAxes: {
       vec<3, T> q{p.x * T(1.f / a[0]), p.y * T(1.f / a[1]), p.z * T(1.f / a[2])};
       float smin = s.dim == 2 ? std::min(a[0], a[1]) : std::min({a[0], a[1], a[2]});
-      return eval_shape(*ch[0], q) * T(smin);
+      return sub(*ch[0], q) * T(smin);
     }
     case NodeKind::Mirror: {
       vec<3, T> n = v3<T>(a);
-      return eval_shape(*ch[0], p - n * (T(2.f) * min(dot(p, n), zero)));
+      return sub(*ch[0], p - n * (T(2.f) * min(dot(p, n), zero)));
     }
     case NodeKind::Reflect: {
       vec<3, T> n = v3<T>(a);
-      return eval_shape(*ch[0], p - n * (T(2.f) * (dot(p, n) + T(a[3]))));
+      return sub(*ch[0], p - n * (T(2.f) * (dot(p, n) + T(a[3]))));
     }
     case NodeKind::Twist: {
       // Turn the cross-section at height y by +k y: rotate the point by -k y about y.
       T ang = -T(a[0]) * p.y;
       T c = cos(ang), sn = sin(ang);
       vec<3, T> q{c * p.x + sn * p.z, p.y, -sn * p.x + c * p.z};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Bend: {
       T ang = T(a[0]) * p.x;
       T c = cos(ang), sn = sin(ang);
       vec<3, T> q{c * p.x - sn * p.y, sn * p.x + c * p.y, p.z};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Round:
-      return eval_shape(*ch[0], p) - T(a[0]);
+      return sub(*ch[0], p) - T(a[0]);
     case NodeKind::Onion:
-      return abs(eval_shape(*ch[0], p)) - T(a[0]);
+      return abs(sub(*ch[0], p)) - T(a[0]);
     case NodeKind::Elongate: {
       vec<3, T> h = v3<T>(a);
-      return eval_shape(*ch[0], p - clamp(p, -h, h));
+      return sub(*ch[0], p - clamp(p, -h, h));
     }
     case NodeKind::Repeat:
     case NodeKind::RepeatLimited: {
@@ -293,7 +430,7 @@ T eval_shape(const Shape& s, const vec<3, T>& p) {
         if (s.kind == NodeKind::RepeatLimited) cell = clamp(cell, T(-a[3 + i]), T(a[3 + i]));
         q[i] = p[i] - T(a[i]) * cell;
       }
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::RepeatPolar: {
       // About the z axis in 2D (the xy plane), about y in 3D (the xz plane).
@@ -304,35 +441,47 @@ T eval_shape(const Shape& s, const vec<3, T>& p) {
       T ang = mod(atan2(v, u) + T(0.5f * sector), T(sector)) - T(0.5f * sector);
       T nu = r * cos(ang), nv = r * sin(ang);
       vec<3, T> q = planar ? vec<3, T>{nu, nv, p.z} : vec<3, T>{nu, p.y, nv};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Extrude: {
-      T d = eval_shape(*ch[0], vec<3, T>{p.x, p.y, zero});
+      T d = sub(*ch[0], vec<3, T>{p.x, p.y, zero});
       vec<2, T> w{d, abs(p.z) - T(a[0])};
       return min(max(w.x, w.y), zero) + length(max(w, zero));
     }
     case NodeKind::Revolve: {
       vec<3, T> q{length(xz(p)) - T(a[0]), p.y, zero};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Material:
-      return tag_material(eval_shape(*ch[0], p), s.material);
+      return tag_material(sub(*ch[0], p), s.material);
     case NodeKind::Field:
       return ExprEval<T>{p, {}}(s.expr[0].get());
     case NodeKind::Warp: {
       ExprEval<T> ev{p, {}};
       vec<3, T> q{ev(s.expr[0].get()), ev(s.expr[1].get()), s.expr[2] ? ev(s.expr[2].get()) : zero};
-      return eval_shape(*ch[0], q);
+      return sub(*ch[0], q);
     }
     case NodeKind::Displace:
-      return eval_shape(*ch[0], p) + ExprEval<T>{p, {}}(s.expr[0].get());
+      return sub(*ch[0], p) + ExprEval<T>{p, {}}(s.expr[0].get());
   }
   return zero;
 }
 
-template float eval_shape<float>(const Shape&, const vec<3, float>&);
-template Dual eval_shape<Dual>(const Shape&, const vec<3, Dual>&);
-template Sym eval_shape<Sym>(const Shape&, const vec<3, Sym>&);
+}  // namespace
+
+template <class T>
+T eval_shape(const Shape& s, const vec<3, T>& p, bool normalized) {
+  T v = eval_node(s, p, normalized);
+  if (normalized) {
+    const float f = normalization_factor(s);
+    if (f != 1.f) v = v * T(f);
+  }
+  return v;
+}
+
+template float eval_shape<float>(const Shape&, const vec<3, float>&, bool);
+template Dual eval_shape<Dual>(const Shape&, const vec<3, Dual>&, bool);
+template Sym eval_shape<Sym>(const Shape&, const vec<3, Sym>&, bool);
 
 size_t shape_node_count(const Shape& root) {
   std::unordered_set<const Shape*> seen;

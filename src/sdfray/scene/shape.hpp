@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "sdfray/ir/opcodes.hpp"
+#include "sdfray/math/bounds.hpp"
 #include "sdfray/shapes/registry.hpp"
 
 namespace sdfray {
@@ -68,12 +69,23 @@ struct Shape {
   std::vector<ShapePtr> children;
   int material = 0;
   ExprPtr expr[3];
-  float lipschitz = 1.f;  // declared or composed bound of this node
-  bool exact = true;      // the node is an exact distance (as far as is known)
+  // The Lipschitz bound of this node's field, composed from its children at construction
+  // (kUnknownLipschitz where it depends on a custom expression with no declared bound; see
+  // scene/lipschitz.hpp for the estimate that fills those in).
+  float lipschitz = 1.f;
+  bool exact = true;  // the node is an exact distance (as far as is known)
+  Bounds bounds;      // where the shape can be (inside, or on its surface)
   SourceLoc loc;
 };
 
+constexpr float kUnknownLipschitz = -1.f;
+
 std::string_view node_kind_name(NodeKind kind);
+
+// The Lipschitz factor of a twist or bend of strength k over a region of radius r about its
+// axis: the largest singular value of the domain map's Jacobian, (a + sqrt(a^2 + 4)) / 2 with
+// a = |k| r. (The often-quoted sqrt(1 + a^2) is the norm of one column only: it is smaller.)
+float twist_lipschitz(float k, float r);
 
 // Constructors that fill in the bookkeeping (dimension, Lipschitz bound, exactness).
 ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, SourceLoc loc = {});
@@ -85,9 +97,12 @@ ShapePtr make_warp(ShapePtr child, ExprPtr x, ExprPtr y, ExprPtr z, float lipsch
                    SourceLoc loc = {});
 ShapePtr make_displace(ShapePtr child, ExprPtr e, float lipschitz, SourceLoc loc = {});
 
-// Direct evaluation, instantiated for float, Dual and Sym (shape.cpp).
+// Direct evaluation, instantiated for float, Dual and Sym (shape.cpp). `normalized` scales
+// every node that raises the Lipschitz bound back down (see normalization_factor), so that the
+// field is 1-Lipschitz wherever every bound is known.
 template <class T>
-T eval_shape(const Shape& s, const vec<3, T>& p);
+T eval_shape(const Shape& s, const vec<3, T>& p, bool normalized = false);
+float normalization_factor(const Shape& s);
 
 // Number of nodes reachable (shared nodes counted once) and depth of the graph.
 size_t shape_node_count(const Shape& s);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "sdfray/ir/builder.hpp"
+#include "sdfray/math/bounds.hpp"
 #include "sdfray/math/dual.hpp"
 #include "sdfray/math/vec.hpp"
 
@@ -38,6 +39,8 @@ struct PrimitiveDef {
   PrimFn<float> eval_float;
   PrimFn<Dual> eval_dual;
   PrimFn<Sym> eval_sym;
+  // Where the shape is (inside or within reach of its surface); null: everywhere.
+  Bounds (*bounds)(const float* params) = nullptr;
 
   int param_floats() const;
   template <class T>

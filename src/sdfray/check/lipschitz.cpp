@@ -1,0 +1,105 @@
+#include "sdfray/check/lipschitz.hpp"
+
+#include <algorithm>
+#include <random>
+
+#include "sdfray/eval/gradient.hpp"
+
+namespace sdfray {
+
+Bounds region_of_interest(const Scene& scene) {
+  Bounds view;
+  if (scene.dim == 2) {
+    float aspect = static_cast<float>(scene.render.width) / scene.render.height;
+    vec3 half{0.5f * scene.view.size * aspect, 0.5f * scene.view.size, 0.f};
+    vec3 c{scene.view.center.x, scene.view.center.y, 0.f};
+    view = {c - half, c + half};
+  } else {
+    float r = std::min(2.f * length(scene.camera.eye - scene.camera.target) + 1.f, scene.render.max_distance);
+    view = Bounds::centered(vec3(r));
+    view = {view.lo + scene.camera.target, view.hi + scene.camera.target};
+  }
+  if (!scene.shape) return view;
+  Bounds b = scene.shape->bounds.expanded(0.25f).intersect(view);
+  for (int i = 0; i < 3; ++i)
+    if (b.lo[i] > b.hi[i]) return view;
+  if (scene.dim == 2) b.lo.z = b.hi.z = 0.f;
+  return b;
+}
+
+namespace {
+
+// The child that sets a composite node's bound: follow the largest bound down to the node
+// whose own operation raises it.
+const Shape* culprit_of(const Shape* s) {
+  while (true) {
+    const Shape* worst = nullptr;
+    for (const ShapePtr& c : s->children)
+      if (!worst || c->lipschitz > worst->lipschitz || c->lipschitz < 0.f) worst = c.get();
+    if (!worst || (worst->lipschitz >= 0.f && worst->lipschitz < s->lipschitz)) return s;
+    if (worst->lipschitz <= 1.f && s->lipschitz >= 0.f) return s;
+    s = worst;
+  }
+}
+
+const Shape* first_unknown(const Shape* s) {
+  if (s->lipschitz >= 0.f) return nullptr;
+  for (const ShapePtr& c : s->children)
+    if (const Shape* u = first_unknown(c.get())) return u;
+  return s;
+}
+
+}  // namespace
+
+LipschitzInfo field_lipschitz(const Scene& scene) {
+  LipschitzInfo info;
+  if (!scene.shape) {
+    // An imported tape: no graph to compose over, so sample.
+    info.estimated = true;
+  } else if (scene.shape->lipschitz >= 0.f) {
+    info.bound = scene.shape->lipschitz;
+    if (info.bound > 1.f) info.culprit = culprit_of(scene.shape.get());
+    return info;
+  } else {
+    info.estimated = true;
+    info.culprit = first_unknown(scene.shape.get());
+  }
+  // Sample |grad f| in the region of interest (fixed seed: the same answer every time), and
+  // keep a margin of 10 % over the largest seen.
+  Tape tape = compile(scene);
+  GradientEvaluator g(tape);
+  Bounds region = region_of_interest(scene);
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  float worst = 0.f;
+  for (int i = 0; i < 4096; ++i) {
+    vec3 p;
+    for (int k = 0; k < 3; ++k) p[k] = region.lo[k] + (region.hi[k] - region.lo[k]) * u(rng);
+    Dual d = g.eval(p);
+    float n = length(d.d);
+    if (std::isfinite(n)) worst = std::max(worst, n);
+  }
+  info.bound = std::max(1.f, 1.1f * worst);
+  return info;
+}
+
+MarchingField prepare_marching(const Scene& scene) {
+  MarchingField m;
+  if (!scene.render.relaxation_auto) {
+    m.tape = compile(scene);
+    m.relaxation = scene.render.relaxation;
+    return m;
+  }
+  m.lipschitz = field_lipschitz(scene);
+  if (scene.shape && !m.lipschitz.estimated) {
+    m.tape = lower(*scene.shape, /*lipschitz_normalized=*/true);
+    m.normalized = true;
+    m.relaxation = 1.f;
+    return m;
+  }
+  m.tape = compile(scene);
+  m.relaxation = 1.f / m.lipschitz.bound;
+  return m;
+}
+
+}  // namespace sdfray

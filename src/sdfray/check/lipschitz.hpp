@@ -1,0 +1,34 @@
+// The Lipschitz bound of a scene's field, for `relaxation: "auto"` (steps of f / L) and for
+// `sdfray check`. Every node carries a bound composed at construction (scene/shape.cpp); where a
+// custom expression has no declared bound, the whole field's is estimated here by sampling its
+// gradient in the region of interest, and flagged as estimated.
+#pragma once
+
+#include "sdfray/math/bounds.hpp"
+#include "sdfray/scene/scene.hpp"
+
+namespace sdfray {
+
+struct LipschitzInfo {
+  float bound = 1.f;
+  bool estimated = false;         // sampled, not composed
+  const Shape* culprit = nullptr;  // the node most responsible for a bound above 1
+};
+
+// Where the scene's field matters: its shape's bounds where finite, limited to a box around the
+// camera's target (3D) or the view (2D).
+Bounds region_of_interest(const Scene& scene);
+LipschitzInfo field_lipschitz(const Scene& scene);
+// What the marcher runs: the tape and the step factor k. With a fixed `relaxation`, the scene's
+// tape and that k. With "auto" and every bound known, the Lipschitz-normalised tape (each node
+// that raises the bound is scaled back, so exact parts keep their distances) and k = 1; with a
+// bound that had to be estimated, the scene's tape and k = 1 / L.
+struct MarchingField {
+  Tape tape;
+  float relaxation = 1.f;
+  LipschitzInfo lipschitz;
+  bool normalized = false;
+};
+MarchingField prepare_marching(const Scene& scene);
+
+}  // namespace sdfray
