@@ -99,80 +99,130 @@ std::string expected_phrase(const std::vector<const PrimitiveDef*>& defs, size_t
   return fmt::format("{} {} {}", joined == "number" ? "a" : "a", joined, defs[0]->params[i].meaning);
 }
 
+bool accepts(ParamType t, const Value& v) {
+  switch (t) {
+    case ParamType::Number: return v.is_num();
+    case ParamType::Vec2: return v.is_vec(2);
+    case ParamType::Vec3: return v.is_vec(3);
+    case ParamType::Vec2List:
+      if (v.type != VType::List) return false;
+      for (const Value& e : v.list)
+        if (!e.is_vec(2)) return false;
+      return true;
+  }
+  return false;
+}
+
+// Binds a call to one of the definitions of a primitive's name: definitions differ by the
+// dimension of their vectors (`box([1, 2])`, `box([1, 2, 3])`) or by their parameter lists
+// (`capped_cylinder(h, r)`, `capped_cylinder(a, b, r)`). The first that binds and whose types
+// match is chosen; otherwise the most specific error is reported.
 Value call_primitive(Evaluator& ev, const Ast& call, const std::vector<const PrimitiveDef*>& defs,
                      const Args& args, const Locs& locs, const Names& names) {
-  const PrimitiveDef& first = *defs[0];
-  std::vector<std::string> pnames;
-  size_t required = 0;
-  for (const ParamSpec& p : first.params) {
-    pnames.emplace_back(p.name);
-    if (!p.has_default) ++required;
-  }
   std::string sig;
   for (size_t i = 0; i < defs.size(); ++i) sig += (i ? " or " : "") + defs[i]->signature();
-  BoundArgs b = ev.bind(call, first.name, pnames, required, args, locs, names, sig);
-  // Choose the definition whose parameter types match (the dimension of the vectors).
-  const PrimitiveDef* chosen = nullptr;
+  std::optional<LangError> bind_error, type_error;
+  // Groups of definitions with the same parameter names, in registry order.
+  std::vector<std::vector<const PrimitiveDef*>> groups;
   for (const PrimitiveDef* d : defs) {
-    bool ok = true;
-    for (size_t i = 0; i < d->params.size() && ok; ++i) {
-      if (!b.has(i)) continue;
-      const Value& v = b[i];
-      switch (d->params[i].type) {
-        case ParamType::Number: ok = v.is_num(); break;
-        case ParamType::Vec2: ok = v.is_vec(2); break;
-        case ParamType::Vec3: ok = v.is_vec(3); break;
+    bool placed = false;
+    for (auto& g : groups) {
+      const auto& p0 = g[0]->params;
+      bool same = p0.size() == d->params.size();
+      for (size_t i = 0; same && i < p0.size(); ++i) same = p0[i].name == d->params[i].name;
+      if (same) {
+        g.push_back(d);
+        placed = true;
+        break;
       }
     }
-    if (ok) {
-      chosen = d;
-      break;
-    }
+    if (!placed) groups.push_back({d});
   }
-  if (!chosen) {
-    // Name the first argument that no definition accepts.
-    for (size_t i = 0; i < first.params.size(); ++i) {
-      if (!b.has(i)) continue;
-      bool any = false;
-      for (const PrimitiveDef* d : defs) {
-        const Value& v = b[i];
-        ParamType t = d->params[i].type;
-        any = any || (t == ParamType::Number && v.is_num()) || (t == ParamType::Vec2 && v.is_vec(2)) ||
-              (t == ParamType::Vec3 && v.is_vec(3));
-      }
-      if (!any)
-        ev.fail(b.locs[i], fmt::format("`{}` takes {} as `{}`, got {}: {}", first.name,
-                                       expected_phrase(defs, i), first.params[i].name,
-                                       type_phrase(b[i]), sig));
+  for (const auto& group : groups) {
+    const PrimitiveDef& first = *group[0];
+    std::vector<std::string> pnames;
+    size_t required = 0;
+    for (const ParamSpec& p : first.params) {
+      pnames.emplace_back(p.name);
+      if (!p.has_default) ++required;
     }
-    ev.fail(call.loc, fmt::format("`{}` takes arguments of one dimension: {}", first.name, sig));
-  }
-  std::vector<float> params;
-  for (size_t i = 0; i < chosen->params.size(); ++i) {
-    const ParamSpec& p = chosen->params[i];
-    std::string what = fmt::format("`{}`'s {} `{}`", chosen->name, p.meaning, p.name);
-    if (!b.has(i)) {
-      for (int k = 0; k < param_width(p.type); ++k) params.push_back(p.default_value[k]);
+    std::optional<BoundArgs> bound;
+    try {
+      bound = ev.bind(call, first.name, pnames, required, args, locs, names, sig);
+    } catch (const LangError& e) {
+      // Prefer the error of the definition with as many parameters as there are arguments.
+      if (!bind_error || first.params.size() == args.size()) bind_error = e;
       continue;
     }
-    switch (p.type) {
-      case ParamType::Number: params.push_back(ev.want_number(b[i], b.locs[i], what)); break;
-      case ParamType::Vec2: {
-        vec2 v = ev.want_vec2(b[i], b.locs[i], what);
-        params.insert(params.end(), {v.x, v.y});
-        break;
-      }
-      case ParamType::Vec3: {
-        vec3 v = ev.want_vec3(b[i], b.locs[i], what);
-        params.insert(params.end(), {v.x, v.y, v.z});
+    const BoundArgs& b = *bound;
+    const PrimitiveDef* chosen = nullptr;
+    for (const PrimitiveDef* d : group) {
+      bool ok = true;
+      for (size_t i = 0; i < d->params.size() && ok; ++i) ok = !b.has(i) || accepts(d->params[i].type, b[i]);
+      if (ok) {
+        chosen = d;
         break;
       }
     }
+    if (!chosen) {
+      if (type_error) continue;
+      try {
+        // Name the first argument that no definition of the group accepts.
+        for (size_t i = 0; i < first.params.size(); ++i) {
+          if (!b.has(i)) continue;
+          bool any = false;
+          for (const PrimitiveDef* d : group) any = any || accepts(d->params[i].type, b[i]);
+          if (!any)
+            ev.fail(b.locs[i], fmt::format("`{}` takes {} as `{}`, got {}: {}", first.name,
+                                           expected_phrase(group, i), first.params[i].name,
+                                           type_phrase(b[i]), sig));
+        }
+        ev.fail(call.loc, fmt::format("`{}` takes arguments of one dimension: {}", first.name, sig));
+      } catch (const LangError& e) {
+        type_error = e;
+      }
+      continue;
+    }
+    std::vector<float> params;
+    for (size_t i = 0; i < chosen->params.size(); ++i) {
+      const ParamSpec& p = chosen->params[i];
+      std::string what = fmt::format("`{}`'s {} `{}`", chosen->name, p.meaning, p.name);
+      if (!b.has(i)) {
+        for (int k = 0; k < std::max(0, param_width(p.type)); ++k) params.push_back(p.default_value[k]);
+        continue;
+      }
+      switch (p.type) {
+        case ParamType::Number: params.push_back(ev.want_number(b[i], b.locs[i], what)); break;
+        case ParamType::Vec2: {
+          vec2 v = ev.want_vec2(b[i], b.locs[i], what);
+          params.insert(params.end(), {v.x, v.y});
+          break;
+        }
+        case ParamType::Vec3: {
+          vec3 v = ev.want_vec3(b[i], b.locs[i], what);
+          params.insert(params.end(), {v.x, v.y, v.z});
+          break;
+        }
+        case ParamType::Vec2List: {
+          const auto& pts = b[i].list;
+          if (pts.empty() || pts.size() > static_cast<size_t>(kMaxListPoints))
+            ev.fail(b.locs[i], fmt::format("{} must hold 1 to {} points, got {}", what, kMaxListPoints, pts.size()));
+          params.push_back(static_cast<float>(pts.size()));
+          for (const Value& pt : pts) {
+            vec2 v = ev.want_vec2(pt, b.locs[i], what);
+            params.insert(params.end(), {v.x, v.y});
+          }
+          break;
+        }
+      }
+    }
+    if (chosen->name == "plane" && params[0] == 0.f && params[1] == 0.f && params[2] == 0.f)
+      ev.fail(b.locs[0], "`plane`'s normal `n` must not be the zero vector");
+    ev.count_shape();
+    return Value::of_shape(make_primitive(chosen, std::move(params), {call.loc.line, call.loc.col}));
   }
-  if (chosen->name == "plane" && params[0] == 0.f && params[1] == 0.f && params[2] == 0.f)
-    ev.fail(b.locs[0], "`plane`'s normal `n` must not be the zero vector");
-  ev.count_shape();
-  return Value::of_shape(make_primitive(chosen, std::move(params), {call.loc.line, call.loc.col}));
+  if (type_error) throw *type_error;
+  throw *bind_error;
 }
 
 // ---- booleans ---------------------------------------------------------------------------------

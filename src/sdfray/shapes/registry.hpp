@@ -14,8 +14,10 @@
 
 namespace sdfray {
 
-enum class ParamType { Number, Vec2, Vec3 };
-int param_width(ParamType t);
+// Vec2List: a list of points (`polygon`), flattened as its count followed by the coordinates.
+enum class ParamType { Number, Vec2, Vec3, Vec2List };
+constexpr int kMaxListPoints = 1024;
+int param_width(ParamType t);  // floats taken; Vec2List: -1 (variable)
 std::string_view param_type_name(ParamType t);
 
 struct ParamSpec {
@@ -42,7 +44,6 @@ struct PrimitiveDef {
   // Where the shape is (inside or within reach of its surface); null: everywhere.
   Bounds (*bounds)(const float* params) = nullptr;
 
-  int param_floats() const;
   template <class T>
   T eval(const vec<3, T>& p, const float* a) const;
   // "box(b: vec3)".
