@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "sdfray/ir/builder.hpp"
+#include "sdfray/util/bigstack.hpp"
 
 namespace sdfray::cli {
 
@@ -43,7 +44,7 @@ int run_dump(const DumpOptions& o) {
     if (!scene.shape) {
       out = fmt::format("(an imported tape of {} instructions; no shape graph)\n", scene.imported->size());
     } else {
-      print_tree(scene, *scene.shape, 0, out);
+      run_with_big_stack([&] { print_tree(scene, *scene.shape, 0, out); });
     }
   } else {
     try {

@@ -65,6 +65,12 @@ int trace_pixel(const Scene& scene, const Tape& tape, const std::string& spec) {
 }
 
 int run_render(const RenderCliOptions& o) {
+  auto ends_with = [&](const char* suffix) {
+    std::string_view v(o.output), x(suffix);
+    return v.size() >= x.size() && v.substr(v.size() - x.size()) == x;
+  };
+  if (!ends_with(".png") && !ends_with(".ppm"))
+    return report_usage(fmt::format("-o {}: the output must end in .png or .ppm", o.output));
   LoadOptions lo;
   if (o.time) lo.time = *o.time;
   LoadResult r = load_any(o.scene, lo);
@@ -157,9 +163,13 @@ int run_render(const RenderCliOptions& o) {
                      field.normalized ? " (auto: Lipschitz-normalised field)"
                      : field.lipschitz.estimated ? fmt::format(" (auto: 1/L, L = {:.4g} estimated)", field.lipschitz.bound)
                                                      : "");
-    s += fmt::format("rays      {} primary, {} shadow\n", st.primary_rays, st.shadow_rays);
-    s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,
-                     st.max_steps_seen, st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0);
+    if (scene.dim == 2) {
+      s += fmt::format("samples   {} field evaluations (one per sample)\n", st.primary_rays);
+    } else {
+      s += fmt::format("rays      {} primary, {} shadow\n", st.primary_rays, st.shadow_rays);
+      s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,
+                       st.max_steps_seen, st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0);
+    }
     if (scene.dim == 3)
       s += fmt::format("reasons   hit {:.2f} %, max distance {:.2f} %, max steps {:.2f} %\n",
                        100.0 * st.reasons[0] / prim, 100.0 * st.reasons[1] / prim, 100.0 * st.reasons[2] / prim);

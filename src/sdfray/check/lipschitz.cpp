@@ -42,11 +42,20 @@ const Shape* culprit_of(const Shape* s) {
   }
 }
 
+// The deepest node of unknown bound on the first path of unknown bounds: the custom expression
+// that made the whole bound unknown.
 const Shape* first_unknown(const Shape* s) {
   if (s->lipschitz >= 0.f) return nullptr;
-  for (const ShapePtr& c : s->children)
-    if (const Shape* u = first_unknown(c.get())) return u;
-  return s;
+  for (;;) {
+    const Shape* next = nullptr;
+    for (const ShapePtr& c : s->children)
+      if (c->lipschitz < 0.f) {
+        next = c.get();
+        break;
+      }
+    if (!next) return s;
+    s = next;
+  }
 }
 
 }  // namespace

@@ -60,7 +60,8 @@ uint32_t TapeBuilder::emit(Op op, uint32_t a, uint32_t b, uint32_t c, float imm)
     std::swap(ca, cb);
   }
 
-  // Identities that hold for every float, NaN and infinities included.
+  // Identities: exact for every float, NaN and infinities included, except the reassociation
+  // of constant additions and multiplications, which may change the last bit.
   switch (op) {
     case Op::Add:
       if (kb && cb == 0.f) return a;
@@ -94,6 +95,10 @@ uint32_t TapeBuilder::emit(Op op, uint32_t a, uint32_t b, uint32_t c, float imm)
     case Op::Min:
     case Op::Max:
       if (a == b) return a;
+      break;
+    case Op::MulAdd:
+      if (kc && cc == 0.f) return emit(Op::Mul, a, b);
+      if (kb && cb == 1.f) return emit(Op::Add, a, c);
       break;
     case Op::Material:
       // The inner tag is overridden by the outer one.

@@ -70,9 +70,12 @@ const Value& want_vector(Evaluator& ev, const Value& v, const Loc& at, std::stri
   return v;
 }
 
+// As the shapes' dot (math/vec.hpp): fused multiply-adds, last component first, so that
+// `field(p => length(p) - 1)` and `sphere(1)` compute the same floats.
 Num dot_nums(Evaluator& ev, const Value& a, const Value& b) {
-  Num s = ev.num_op(Op::Mul, a.nums[0], b.nums[0]);
-  for (size_t i = 1; i < a.nums.size(); ++i) s = ev.num_op(Op::Add, s, ev.num_op(Op::Mul, a.nums[i], b.nums[i]));
+  const size_t n = a.nums.size();
+  Num s = ev.num_op(Op::Mul, a.nums[n - 1], b.nums[n - 1]);
+  for (size_t i = n - 1; i-- > 0;) s = ev.num_op(Op::MulAdd, a.nums[i], b.nums[i], s);
   return s;
 }
 
