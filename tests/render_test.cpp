@@ -369,3 +369,81 @@ TEST(Render, SoftShadowsHaveAPenumbra) {
 
 }  // namespace
 }  // namespace sdfray
+
+namespace sdfray {
+namespace {
+
+TEST(Render, FilteredCheckerAveragesOverItsFootprint) {
+  Texture t;
+  t.kind = TextureKind::Checker;
+  t.scale = 8;
+  // Point sampled: the cells.
+  EXPECT_FLOAT_EQ(texture_lookup(t, nullptr, {0.01f, 0.01f}, 0.f).x, 1.f);
+  EXPECT_FLOAT_EQ(texture_lookup(t, nullptr, {0.14f, 0.01f}, 0.f).x, 0.3f);
+  // A footprint of many cells: the average, half dark (0.65).
+  EXPECT_NEAR(texture_lookup(t, nullptr, {0.37f, 0.21f}, 4.f).x, 0.65f, 0.01f);
+  // A footprint of one cell centred on a cell edge: halfway too.
+  EXPECT_NEAR(texture_lookup(t, nullptr, {0.125f, 0.0625f}, 0.125f).x, 0.65f, 1e-4f);
+  // A small footprint inside a cell changes nothing.
+  EXPECT_FLOAT_EQ(texture_lookup(t, nullptr, {0.06f, 0.06f}, 0.01f).x, 1.f);
+}
+
+TEST(Render, OverrelaxedMarchingTakesFewerStepsForTheSameImage) {
+  const char* base = R"(render { width: 96, height: 54, march: "%s" }
+    camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
+    scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]) | box([0.3, 0.3, 0.3]).translate([1, 0.3, 0]);)";
+  char text[1024];
+  std::snprintf(text, sizeof text, base, "sphere");
+  Scene plain = test::must_load(text);
+  std::snprintf(text, sizeof text, base, "overrelaxed");
+  Scene over = test::must_load(text);
+  EXPECT_EQ(over.render.march, MarchMethod::Overrelaxed);
+  RenderResult a = render(plain, {}), b = render(over, {});
+  EXPECT_LT(b.stats.primary_steps, a.stats.primary_steps * 0.95);
+  // The images differ only where hits land at another point within epsilon (a level or two) and
+  // on grazing rays near the horizon, which over-relaxation brings home in fewer steps.
+  size_t off = 0;
+  for (size_t i = 0; i < a.image.rgb.size(); ++i) off += std::abs(int(a.image.rgb[i]) - int(b.image.rgb[i])) > 8;
+  EXPECT_LT(off, a.image.rgb.size() / 30);
+  EXPECT_LE(b.stats.reasons[2], a.stats.reasons[2]);
+  // The reference marcher agrees with the packet marcher on one ray.
+  Tape tape = compile(over);
+  PointEvaluator pe(tape);
+  MarchResult m = march(pe, over.camera.eye, normalize(vec3{0, -0.3f, 1}), 100.f, over.render);
+  EXPECT_EQ(m.reason, Termination::Hit);
+  EXPECT_LT(std::fabs(m.f), over.render.epsilon);
+}
+
+TEST(Render, FogAndAmbientOcclusion) {
+  // Fog: a hit at distance t keeps exp(-density t) of its colour and takes the rest from the
+  // background. The sphere's centre pixel is at t = 2 with colour 0.5 * 1.1 (see HeadOnSphere).
+  const char* text = R"(
+    render { width: 33, height: 33, gamma: 1, fog: 0.3, background: [1, 1, 1] }
+    camera { eye: [0, 0, -3], target: [0, 0, 0], fov: 45deg }
+    ambient 0.1
+    light { position: [0, 0, -3] }
+    material m { color: [0.5, 0.5, 0.5], diffuse: 0.5, specular: 0.5, shininess: 3 }
+    scene = sphere(1).material(m);)";
+  Scene s = test::must_load(text);
+  RenderResult r = render(s, {});
+  float keep = std::exp(-0.3f * 2.f);
+  float expected = 0.55f * keep + 1.f * (1.f - keep);
+  EXPECT_NEAR(pixel(r.image, 16, 16, 0), static_cast<int>(expected * 255 + 0.5f), 1);
+  // AO: the floor in the corner against a wall is darker than the open floor, with lights off.
+  Scene ao = test::must_load(R"(
+    render { width: 64, height: 64, gamma: 1, ao: 2, shadows: "none" }
+    camera { eye: [0, 2, -3], target: [0, 0, 0], fov: 60deg }
+    ambient 1
+    light { position: [0, 5, 0], intensity: 0 }
+    material f { color: [1, 1, 1], specular: 0 }
+    scene = (plane([0, 1, 0], 0) | box([3, 1, 0.1]).translate([0, 1, 1])).material(f);)");
+  RenderResult ra = render(ao, {});
+  CameraRays cam(ao.camera, 64, 64);
+  auto [cx, cy] = project(cam, {0.f, 0.f, 0.85f});
+  auto [ox, oy] = project(cam, {0.f, 0.f, -1.f});
+  EXPECT_LT(pixel(ra.image, cx, cy, 0) + 20, pixel(ra.image, ox, oy, 0));
+  EXPECT_EQ(pixel(ra.image, ox, oy, 0), 255);
+}
+
+}  // namespace
+}  // namespace sdfray

@@ -555,9 +555,11 @@ void Evaluator::apply_block(const Stmt& s, const EnvPtr& env) {
            }},
           {"march",
            [&](const SettingCtx& c) {
-             c.choice({"sphere"});
-             r.march = MarchMethod::Sphere;
+             r.march = c.choice({"sphere", "overrelaxed"}) == "sphere" ? MarchMethod::Sphere : MarchMethod::Overrelaxed;
            }},
+          {"omega", [&](const SettingCtx& c) { r.omega = c.number(1.f, 2.f, true); }},
+          {"ao", [&](const SettingCtx& c) { r.ao = c.number(0.f, 10.f); }},
+          {"fog", [&](const SettingCtx& c) { r.fog = c.number(0.f, 1e3f); }},
       };
       break;
     case StmtKind::Camera:
@@ -920,7 +922,7 @@ std::optional<Diagnostic> apply_setting(Scene& scene, const std::string& key, co
   d.file = "--set";
   std::vector<std::string> all = {"width", "height", "epsilon", "max_distance", "max_steps", "relaxation", "hit",
                                   "normals", "normal_h", "shadows", "shadow_push", "shadow_softness", "background",
-                                  "samples", "gamma", "style", "march", "eye", "target", "up", "fov", "center", "size"};
+                                  "samples", "gamma", "style", "march", "omega", "ao", "fog", "eye", "target", "up", "fov", "center", "size"};
   d.message = fmt::format("unknown setting `{}`{}", key, did_you_mean(key, all));
   d.exit_code = kExitUsage;
   return d;

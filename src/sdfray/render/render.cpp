@@ -48,20 +48,34 @@ MarchResult march_traced(PointEvaluator& field, vec3 o, vec3 d, float tmax, cons
                          std::vector<MarchStep>* trace) {
   // Thesis ch. 3: p_n = o + d t_n, t_n = t_{n-1} + k f(p_{n-1}); stop on a hit (|f| < epsilon),
   // on t >= max distance, or after max_steps evaluations. Misses report t = tmax.
+  // march "overrelaxed" (Keinert et al. 2014, sec. 3.1): steps of omega * k * f; when the
+  // spheres of two successive points do not overlap, the step overshot: go back to the last
+  // point and continue with omega = 1.
   MarchResult r;
   float t = 0.f;
+  float omega = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
+  float prev_f = 0.f, prev_step = 0.f;
   for (int i = 0; i < s.max_steps; ++i) {
     vec3 p = o + d * t;
     float f = field.eval(p);
     r.steps = i + 1;
     r.f = f;
     if (trace) trace->push_back({p, t, f});
+    if (omega > 1.f && std::fabs(f) + std::fabs(prev_f) < prev_step) {
+      t -= prev_step;
+      prev_step = prev_f * s.relaxation;
+      t += prev_step;
+      omega = 1.f;
+      continue;
+    }
     if (is_hit(f, s)) {
       r.t = t;
       r.reason = Termination::Hit;
       return r;
     }
-    t += f * s.relaxation;
+    prev_f = f;
+    prev_step = f * s.relaxation * omega;
+    t += prev_step;
     if (t >= tmax) {
       r.t = tmax;
       r.reason = Termination::MaxDistance;
@@ -89,13 +103,17 @@ namespace {
 void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const float* tmax,
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   constexpr int L = BatchEvaluator::kLanes;
-  alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L];
+  alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L], omega[L], last_f[L], last_step[L];
   int live[L];
   int count = n;
+  const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int i = 0; i < n; ++i) {
     live[i] = i;
     t[i] = 0.f;
     prev[i] = 1e20f;
+    omega[i] = omega0;
+    last_f[i] = 0.f;
+    last_step[i] = 0.f;
     out[i] = MarchResult{};
     if (penumbra) penumbra[i] = 1.f;
   }
@@ -114,6 +132,15 @@ void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const
       MarchResult& r = out[i];
       r.steps = step + 1;
       r.f = f[k];
+      if (omega[i] > 1.f && std::fabs(f[k]) + std::fabs(last_f[i]) < last_step[i]) {
+        // The over-relaxed step overshot: back to the last point, plain steps from there.
+        t[i] -= last_step[i];
+        last_step[i] = last_f[i] * s.relaxation;
+        t[i] += last_step[i];
+        omega[i] = 1.f;
+        live[kept++] = i;
+        continue;
+      }
       if (is_hit(f[k], s)) {
         r.t = t[i];
         r.reason = Termination::Hit;
@@ -127,7 +154,9 @@ void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const
         penumbra[i] = std::min(penumbra[i], s.shadow_softness * dd / std::max(1e-6f, t[i] - yy));
         prev[i] = h;
       }
-      t[i] += f[k] * s.relaxation;
+      last_f[i] = f[k];
+      last_step[i] = f[k] * s.relaxation * omega[i];
+      t[i] += last_step[i];
       if (t[i] >= tmax[i]) {
         r.t = tmax[i];
         r.reason = Termination::MaxDistance;
@@ -192,18 +221,39 @@ vec2 project_uv(Projection proj, vec3 p) {
   return {0, 0};
 }
 
-vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv) {
+namespace {
+
+// The integral of the 0/1 square wave of period 2 (1 on [0, 1)), for box filtering.
+float square_wave_integral(float x) {
+  float h = std::floor(0.5f * x);
+  return h + std::max(x - 2.f * h - 1.f, 0.f);
+}
+// The square wave averaged over [x - w/2, x + w/2] (w = 0: point sampled).
+float filtered_wave(float x, float w) {
+  if (!(w > 1e-4f)) return mod(std::floor(x), 2.f) < 0.5f ? 0.f : 1.f;
+  w = std::min(w, 64.f);
+  return (square_wave_integral(x + 0.5f * w) - square_wave_integral(x - 0.5f * w)) / w;
+}
+
+}  // namespace
+
+vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv, float footprint) {
   constexpr float kDark = 0.3f;  // the darker cells of checker and stripes
   switch (tex.kind) {
     case TextureKind::None:
       return {1, 1, 1};
     case TextureKind::Checker: {
-      float c = std::floor(uv.x * tex.scale) + std::floor(uv.y * tex.scale);
-      float k = mod(c, 2.f) < 0.5f ? 1.f : kDark;
+      // Box-filtered over the pixel's footprint (in uv units), so that distant cells blend to
+      // grey instead of aliasing: the checker is the XOR of two square waves, and the average of
+      // an XOR of independent waves is a*(1-b) + b*(1-a).
+      float w = footprint * tex.scale;
+      float a = filtered_wave(uv.x * tex.scale, w), b = filtered_wave(uv.y * tex.scale, w);
+      float dark = a * (1.f - b) + b * (1.f - a);
+      float k = 1.f + (kDark - 1.f) * dark;
       return {k, k, k};
     }
     case TextureKind::Stripes: {
-      float k = mod(std::floor(uv.x * tex.scale), 2.f) < 0.5f ? 1.f : kDark;
+      float k = 1.f + (kDark - 1.f) * filtered_wave(uv.x * tex.scale, footprint * tex.scale);
       return {k, k, k};
     }
     case TextureKind::Image: {
@@ -228,14 +278,16 @@ vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv) {
 
 namespace {
 
-vec3 material_texture(const Material& m, const ImageF* image, vec3 p, vec3 n) {
+vec3 material_texture(const Material& m, const ImageF* image, vec3 p, vec3 n, float footprint) {
   if (m.texture.kind == TextureKind::None) return {1, 1, 1};
-  if (m.projection != Projection::Triplanar) return texture_lookup(m.texture, image, project_uv(m.projection, p));
+  if (m.projection != Projection::Triplanar)
+    return texture_lookup(m.texture, image, project_uv(m.projection, p), footprint);
   // Triplanar: the three planar projections weighted by the normal's components.
   vec3 w = abs(n);
   w = w / (w.x + w.y + w.z);
-  return texture_lookup(m.texture, image, {p.y, p.z}) * w.x + texture_lookup(m.texture, image, {p.x, p.z}) * w.y +
-         texture_lookup(m.texture, image, {p.x, p.y}) * w.z;
+  return texture_lookup(m.texture, image, {p.y, p.z}, footprint) * w.x +
+         texture_lookup(m.texture, image, {p.x, p.z}, footprint) * w.y +
+         texture_lookup(m.texture, image, {p.x, p.y}, footprint) * w.z;
 }
 
 // ---- one tile -------------------------------------------------------------------------------
@@ -288,10 +340,12 @@ struct Worker {
     for (int k = 0; k < nh; ++k) point.eval_material(p[hits[k]], &mat[hits[k]]);
     // Light by light: the diffuse term, then a shadow packet for the points it reaches.
     vec3 intensity[L];
+    float occlusion[L];
+    ambient_occlusion(nh, hits, p, nrm, occlusion);
     for (int k = 0; k < nh; ++k) {
       int i = hits[k];
       const Material& m = material(mat[i].id);
-      intensity[i] = vec3(scene.ambient * m.ambient);
+      intensity[i] = vec3(scene.ambient * m.ambient * occlusion[i]);
     }
     for (const Light& light : lights) {
       vec3 so[L], sd[L];
@@ -343,17 +397,50 @@ struct Worker {
                        light.color * (visible[k] * light.intensity * (m.diffuse * nl_dot + m.specular * spec));
       }
     }
+    // The pixel's footprint on the surface, for filtering: its angular size times the distance,
+    // stretched by the grazing angle (the texture's projections are about 1:1 in world units).
+    const float pixel_angle = 2.f * cam.tan_half_fov / static_cast<float>(s.height);
     for (int k = 0; k < nh; ++k) {
       int i = hits[k];
       const Material& m = material(mat[i].id);
-      vec3 base = m.color * material_texture(m, images[index(mat[i].id)], p[i], nrm[i]);
+      const float footprint = hit[i].t * pixel_angle / std::max(std::fabs(dot(nrm[i], dir[i])), 0.05f);
+      vec3 base = m.color * material_texture(m, images[index(mat[i].id)], p[i], nrm[i], footprint);
       if (mat[i].weight > 0.f) {
         const Material& o2 = material(mat[i].other);
-        vec3 other = o2.color * material_texture(o2, images[index(mat[i].other)], p[i], nrm[i]);
+        vec3 other = o2.color * material_texture(o2, images[index(mat[i].other)], p[i], nrm[i], footprint);
         base = base * (1.f - mat[i].weight) + other * mat[i].weight;
       }
-      colour[i] = base * intensity[i];
+      vec3 c = base * intensity[i];
+      if (s.fog > 0.f) {
+        // Distance fog: towards the background as exp(-density * t).
+        float keep = std::exp(-s.fog * hit[i].t);
+        c = c * keep + s.background * (1.f - keep);
+      }
+      colour[i] = c;
     }
+  }
+
+  // Ambient occlusion: five samples along the normal, each comparing the field with the
+  // distance travelled (Quilez); 1 = open, 0 = fully occluded.
+  void ambient_occlusion(int nh, const int* hits, const vec3* p, const vec3* nrm, float* occ) {
+    const RenderSettings& s = scene.render;
+    for (int k = 0; k < nh; ++k) occ[hits[k]] = 1.f;
+    if (!(s.ao > 0.f) || nh == 0) return;
+    constexpr int L = BatchEvaluator::kLanes;
+    alignas(64) float x[L], y[L], z[L], f[L];
+    float sum[L] = {};
+    float weight = 1.f;
+    for (int j = 1; j <= 5; ++j) {
+      const float h = 0.03f * static_cast<float>(j * j);
+      for (int k = 0; k < nh; ++k) {
+        vec3 q = p[hits[k]] + nrm[hits[k]] * h;
+        x[k] = q.x, y[k] = q.y, z[k] = q.z;
+      }
+      batch.eval(x, y, z, nh, f);
+      for (int k = 0; k < nh; ++k) sum[k] += weight * std::max(h - f[k], 0.f);
+      weight *= 0.6f;
+    }
+    for (int k = 0; k < nh; ++k) occ[hits[k]] = std::clamp(1.f - s.ao * sum[k], 0.f, 1.f);
   }
 
   int index(int id) const { return (id <= 0 || id >= static_cast<int>(scene.materials.size())) ? 1 : id; }

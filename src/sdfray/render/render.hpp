@@ -53,8 +53,9 @@ vec3 surface_normal(PointEvaluator& field, const Tape& tape, vec3 p, float f0, c
 
 // The texture coordinates of p under a projection (the thesis's cylindrical one among them).
 vec2 project_uv(Projection proj, vec3 p);
-// The texture's value (a colour factor) at (u, v).
-vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv);
+// The texture's value (a colour factor) at (u, v), averaged over a footprint of that width in
+// uv units (checker and stripes are box-filtered; 0: point sampled).
+vec3 texture_lookup(const Texture& tex, const ImageF* image, vec2 uv, float footprint = 0.f);
 
 struct RenderStats {
   uint64_t primary_rays = 0, shadow_rays = 0;

@@ -40,6 +40,9 @@ struct RenderSettings {
   float gamma = 2.2f;
   Style2D style = Style2D::Field;
   MarchMethod march = MarchMethod::Sphere;
+  float omega = 1.6f;  // the over-relaxation factor of march "overrelaxed"
+  float ao = 0.f;      // ambient occlusion strength (0: off)
+  float fog = 0.f;     // fog density per unit of distance (0: off)
 };
 
 struct Camera {
