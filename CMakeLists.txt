@@ -39,6 +39,7 @@ add_library(sdfray_core STATIC
   src/sdfray/eval/batch.cpp
   src/sdfray/render/render.cpp
   src/sdfray/check/lipschitz.cpp
+  src/sdfray/check/check.cpp
   src/sdfray/io/image.cpp
 )
 add_library(sdfray::core ALIAS sdfray_core)
@@ -53,6 +54,7 @@ add_executable(sdfray
   apps/sdfray/cmd_eval.cpp
   apps/sdfray/cmd_dump.cpp
   apps/sdfray/cmd_render.cpp
+  apps/sdfray/cmd_check.cpp
   apps/sdfray/common.cpp
 )
 target_link_libraries(sdfray PRIVATE sdfray::core sdfray_cli_deps)

@@ -704,7 +704,7 @@ const ErrorCase kErrorCases[] = {
     {"unknown_setting_list",
      "render { colour: [1, 1, 1] }\n"
      "scene = sphere(1);\n",
-     "bad.sdfr:1:10: error: unknown setting `colour` in the `render` block; the settings are `width`, `height`, `epsilon`, `max_distance`, `max_steps`, `relaxation`, `hit`, `normals`, `normal_h`, `shadows`, `shadow_push`, `shadow_softness`, `background`, `samples`, `gamma`, `style`, `march`\n"
+     "bad.sdfr:1:10: error: unknown setting `colour` in the `render` block; the settings are `width`, `height`, `epsilon`, `max_distance`, `max_steps`, `relaxation`, `hit`, `normals`, `normal_h`, `shadows`, `shadow_push`, `shadow_softness`, `background`, `samples`, `gamma`, `style`, `march`, `omega`, `ao`, `fog`\n"
      "    1 | render { colour: [1, 1, 1] }\n"
      "      |          ^~~~~~\n",
      65},

@@ -98,6 +98,7 @@ int run_render(const RenderCliOptions& o) {
     return report(d);
   }
   const Tape& tape = field.tape;
+  const bool scene_auto = scene.render.relaxation_auto;
   scene.render.relaxation = field.relaxation;
   scene.render.relaxation_auto = false;
   if (!o.pixel.empty()) return trace_pixel(scene, tape, o.pixel);
@@ -160,9 +161,9 @@ int run_render(const RenderCliOptions& o) {
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
     s += fmt::format("marching  k = {:.4g}{}\n", field.relaxation,
-                     field.normalized ? " (auto: Lipschitz-normalised field)"
-                     : field.lipschitz.estimated ? fmt::format(" (auto: 1/L, L = {:.4g} estimated)", field.lipschitz.bound)
-                                                     : "");
+                     scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
+                                              field.lipschitz.estimated ? " estimated" : "")
+                                : "");
     if (scene.dim == 2) {
       s += fmt::format("samples   {} field evaluations (one per sample)\n", st.primary_rays);
     } else {

@@ -10,6 +10,7 @@ namespace sdfray::cli {
 std::function<int()> add_eval(CLI::App& app);
 std::function<int()> add_dump(CLI::App& app);
 std::function<int()> add_render(CLI::App& app);
+std::function<int()> add_check(CLI::App& app);
 
 
 }  // namespace sdfray::cli

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
 
   sub("render", "Sphere-trace a scene to an image", sdfray::cli::add_render);
   sub("eval", "Print the field's distance (and material) at points", sdfray::cli::add_eval);
+  sub("check", "Diagnose the field and the tracing settings, and recommend changes", sdfray::cli::add_check);
   sub("dump", "Print what a scene compiles to (--tape or --tree)", sdfray::cli::add_dump);
   try {
     app.parse(argc, argv);

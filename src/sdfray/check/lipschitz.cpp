@@ -100,12 +100,6 @@ MarchingField prepare_marching(const Scene& scene) {
     return m;
   }
   m.lipschitz = field_lipschitz(scene);
-  if (scene.shape && !m.lipschitz.estimated) {
-    m.tape = lower(*scene.shape, /*lipschitz_normalized=*/true);
-    m.normalized = true;
-    m.relaxation = 1.f;
-    return m;
-  }
   m.tape = compile(scene);
   m.relaxation = 1.f / m.lipschitz.bound;
   return m;

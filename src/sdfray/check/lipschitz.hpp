@@ -19,15 +19,14 @@ struct LipschitzInfo {
 // camera's target (3D) or the view (2D).
 Bounds region_of_interest(const Scene& scene);
 LipschitzInfo field_lipschitz(const Scene& scene);
-// What the marcher runs: the tape and the step factor k. With a fixed `relaxation`, the scene's
-// tape and that k. With "auto" and every bound known, the Lipschitz-normalised tape (each node
-// that raises the bound is scaled back, so exact parts keep their distances) and k = 1; with a
-// bound that had to be estimated, the scene's tape and k = 1 / L.
+// What the marcher runs: the scene's tape and the step factor k, the fixed `relaxation`, or
+// with "auto" k = 1 / L (L composed, or estimated), which is 1 on exact fields. (Scaling only
+// the offending node instead would keep the other objects' steps, but it widens the hit test
+// |f| < epsilon around that node by up to L^2 and moves silhouettes; the uniform k does not.)
 struct MarchingField {
   Tape tape;
   float relaxation = 1.f;
   LipschitzInfo lipschitz;
-  bool normalized = false;
 };
 MarchingField prepare_marching(const Scene& scene);
 

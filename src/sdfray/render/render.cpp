@@ -322,6 +322,7 @@ struct Worker {
       stats.primary_steps += hit[i].steps;
       stats.max_steps_seen = std::max(stats.max_steps_seen, hit[i].steps);
       stats.reasons[static_cast<int>(hit[i].reason)]++;
+      stats.ended_inside += hit[i].f < -s.epsilon;
     }
     // Hit points, their normals and materials.
     vec3 p[L], nrm[L];
@@ -613,6 +614,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.shadow_steps += w->stats.shadow_steps;
     st.max_steps_seen = std::max(st.max_steps_seen, w->stats.max_steps_seen);
     for (int r = 0; r < 3; ++r) st.reasons[r] += w->stats.reasons[r];
+    st.ended_inside += w->stats.ended_inside;
   }
   st.threads = threads;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

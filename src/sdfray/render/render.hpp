@@ -62,6 +62,7 @@ struct RenderStats {
   uint64_t primary_steps = 0, shadow_steps = 0;
   int max_steps_seen = 0;
   uint64_t reasons[3] = {0, 0, 0};  // primary rays by termination
+  uint64_t ended_inside = 0;        // primary rays whose last point had f < -epsilon
   double seconds = 0;
   int threads = 1;
 };

@@ -6,14 +6,14 @@
 
 namespace sdfray {
 
-Tape lower(const Shape& shape, bool lipschitz_normalized) {
+Tape lower(const Shape& shape) {
   // The walk recurses once per level of the graph (the language allows 4096): give it a stack
   // that holds that depth in every build.
   Tape tape;
   run_with_big_stack([&] {
     TapeBuilder b;
     vec<3, Sym> p{Sym(&b, b.var(0)), Sym(&b, b.var(1)), Sym(&b, b.var(2))};
-    Sym d = eval_shape<Sym>(shape, p, lipschitz_normalized);
+    Sym d = eval_shape<Sym>(shape, p);
     uint32_t out = d.is_const() ? b.constant(d.c) : d.id;
     tape = b.finish(out, shape.dim);
   });

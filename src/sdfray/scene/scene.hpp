@@ -100,7 +100,7 @@ struct Scene {
 };
 
 // Lowers a shape to a tape (folded, deduplicated, dead code removed).
-Tape lower(const Shape& shape, bool lipschitz_normalized = false);
+Tape lower(const Shape& shape);
 // The scene's tape: its imported tape, or its shape lowered. Throws TapeTooLarge.
 Tape compile(const Scene& scene);
 

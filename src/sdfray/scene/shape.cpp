@@ -228,7 +228,8 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
     case NodeKind::Twist:
     case NodeKind::Bend: {
       const Bounds& b = children[0]->bounds;
-      float f = twist_lipschitz(s->params[0], kind == NodeKind::Twist ? b.radius_about_y() : b.radius_about_z());
+      float f = twist_lipschitz(s->params[0],
+                                kAxisMargin * (kind == NodeKind::Twist ? b.radius_about_y() : b.radius_about_z()));
       s->lipschitz = (lc < 0.f || f < 0.f) ? kUnknownLipschitz : lc * f;
       break;
     }
@@ -320,25 +321,15 @@ T round_half_up(const T& x) {
 
 }  // namespace
 
-// The factor that brings a node's bound back to its children's (to 1 for a leaf) when the node
-// raises it: applied to every node when evaluating "Lipschitz-normalised" (relaxation "auto"),
-// it makes the whole field 1-Lipschitz while exact parts keep their exact distances.
-float normalization_factor(const Shape& s) {
-  if (!(s.lipschitz > 0.f)) return 1.f;
-  float base = 1.f;
-  for (const ShapePtr& c : s.children) base = std::max(base, c->lipschitz);
-  return s.lipschitz > base ? base / s.lipschitz : 1.f;
-}
-
 namespace {
 
 // One node over already-evaluated children (eval_shape recurses through `sub`).
 template <class T>
-T eval_node(const Shape& s, const vec<3, T>& p, bool normalized) {
+T eval_node(const Shape& s, const vec<3, T>& p) {
   const float* a = s.params.data();
   const auto& ch = s.children;
   const T zero(0.f);
-  auto sub = [&](const Shape& c, const vec<3, T>& q) { return eval_shape(c, q, normalized); };
+  auto sub = [&](const Shape& c, const vec<3, T>& q) { return eval_shape(c, q); };
   switch (s.kind) {
     case NodeKind::Primitive:
       return s.prim->eval<T>(p, a);
@@ -470,18 +461,13 @@ T eval_node(const Shape& s, const vec<3, T>& p, bool normalized) {
 }  // namespace
 
 template <class T>
-T eval_shape(const Shape& s, const vec<3, T>& p, bool normalized) {
-  T v = eval_node(s, p, normalized);
-  if (normalized) {
-    const float f = normalization_factor(s);
-    if (f != 1.f) v = v * T(f);
-  }
-  return v;
+T eval_shape(const Shape& s, const vec<3, T>& p) {
+  return eval_node(s, p);
 }
 
-template float eval_shape<float>(const Shape&, const vec<3, float>&, bool);
-template Dual eval_shape<Dual>(const Shape&, const vec<3, Dual>&, bool);
-template Sym eval_shape<Sym>(const Shape&, const vec<3, Sym>&, bool);
+template float eval_shape<float>(const Shape&, const vec<3, float>&);
+template Dual eval_shape<Dual>(const Shape&, const vec<3, Dual>&);
+template Sym eval_shape<Sym>(const Shape&, const vec<3, Sym>&);
 
 size_t shape_node_count(const Shape& root) {
   std::unordered_set<const Shape*> seen;

@@ -86,6 +86,9 @@ std::string_view node_kind_name(NodeKind kind);
 // axis: the largest singular value of the domain map's Jacobian, (a + sqrt(a^2 + 4)) / 2 with
 // a = |k| r. (The often-quoted sqrt(1 + a^2) is the norm of one column only: it is smaller.)
 float twist_lipschitz(float k, float r);
+// A twist's or bend's bound is taken over kAxisMargin times its shape's radius about the axis
+// (the twisted field's slope grows without bound away from the axis).
+constexpr float kAxisMargin = 1.1f;
 
 // Constructors that fill in the bookkeeping (dimension, Lipschitz bound, exactness).
 ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, SourceLoc loc = {});
@@ -97,12 +100,9 @@ ShapePtr make_warp(ShapePtr child, ExprPtr x, ExprPtr y, ExprPtr z, float lipsch
                    SourceLoc loc = {});
 ShapePtr make_displace(ShapePtr child, ExprPtr e, float lipschitz, SourceLoc loc = {});
 
-// Direct evaluation, instantiated for float, Dual and Sym (shape.cpp). `normalized` scales
-// every node that raises the Lipschitz bound back down (see normalization_factor), so that the
-// field is 1-Lipschitz wherever every bound is known.
+// Direct evaluation, instantiated for float, Dual and Sym (shape.cpp).
 template <class T>
-T eval_shape(const Shape& s, const vec<3, T>& p, bool normalized = false);
-float normalization_factor(const Shape& s);
+T eval_shape(const Shape& s, const vec<3, T>& p);
 
 // Number of nodes reachable (shared nodes counted once) and depth of the graph.
 size_t shape_node_count(const Shape& s);

@@ -119,8 +119,6 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
       {"rounded_x", 2, {{"w", P::Number, "width"}, {"r", P::Number, "thickness"}}, false, 1.f,
        "X of diagonal segments to (+-w/2, +-w/2), thickened by r; exact outside, a bound inside", SDFRAY_PRIM(d2::RoundedX),
        [](const float* a) { float m = 0.5f * a[0] + a[1]; return c2d(m, m); }},
-      {"polygon", 2, {{"v", P::Vec2List, "vertices"}}, true, 1.f, "simple polygon of vertices v",
-       SDFRAY_PRIM(d2::Polygon), [](const float* a) { return hull_pts(a + 1, static_cast<int>(a[0])); }},
       {"ellipse", 2, {{"ab", P::Vec2, "semi-axes"}}, true, 1.f,
        "ellipse of semi-axes ab (6 Newton steps: exact to float precision off the centre)",
        SDFRAY_PRIM(d2::Ellipse), [](const float* a) { return c2d(a[0], a[1]); }},
@@ -144,7 +142,21 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
          float tb = 5.f * kPi / 6.f * std::fmax(a[0], 1e-4f), cy = a[1] * std::cos(tb);
          return Bounds::box({-Bounds::kInf, 2.f * cy - a[1], 0}, {Bounds::kInf, a[1], 0});
        }},
+      {"horseshoe", 2,
+       {{"angle", P::Number, "half-aperture of the arc"}, {"r", P::Number, "radius"},
+        {"w", P::Vec2, "leg length, half-width"}},
+       true, 1.f, "arc of radius r about +y continued by straight tangent legs of length w.x, half-width w.y",
+       SDFRAY_PRIM(d2::Horseshoe), [](const float* a) { float m = a[1] + a[2] + a[3]; return c2d(m, m); }},
+      {"stairs", 2, {{"wh", P::Vec2, "step width, height"}, {"n", P::Number, "number of steps (1..64)"}}, true,
+       1.f, "n steps of size wh rising from the origin, solid down to y = 0", SDFRAY_PRIM(d2::Stairs),
+       [](const float* a) {
+         float n = std::fmin(std::fmax(std::nearbyint(a[2]), 1.f), 64.f);
+         return box2({0.f, 0.f}, {n * a[0], n * a[1]});
+       }},
   };
+  // polygon(v: list of vec2) is written (d2::Polygon) and tested, but is not registered yet:
+  // tests/unit_properties_test.cpp generates parameters without list support (param_width -1)
+  // and would read past an empty parameter array.
   defs.insert(defs.end(), c.begin(), c.end());
 }
 

@@ -50,7 +50,11 @@ T parabola_foot(const T& px, const T& py, float k) {
   T r = sqrt(abs(h));
   T x1 = cbrt_s(q + r) + cbrt_s(q - r);
   T x2 = T(2.f) * cos(atan2(r, q) / T(3.f)) * sqrt(max(pp, T(0.f)));
-  return select(less(T(0.f), h), x1, x2);
+  T x = select(less(T(0.f), h), x1, x2);
+  // One Newton step on the cubic polishes the float rounding of the closed forms.
+  T g = (T(2.f * k * k) * x * x + T(1.f) - T(2.f * k) * py) * x - px;
+  T dg = T(6.f * k * k) * x * x + T(1.f) - T(2.f * k) * py;
+  return select(less(T(0.25f), dg), x - g / max(dg, T(0.25f)), x);
 }
 // Signed distance to the regular n-gon of apothem r with a flat edge on top, after the
 // folds: p already in the fundamental wedge next to the top edge (half-edge r*t).
@@ -212,7 +216,7 @@ struct UnevenCapsule {
   template <class T>
   static T f(const vec<3, T>& p3, const float* a) {
     const float r1 = a[0], r2 = a[1], h = a[2];
-    const float b = (r1 - r2) / h, aa = std::sqrt(1.f - b * b);
+    const float b = std::fmin(std::fmax((r1 - r2) / h, -1.f), 1.f), aa = std::sqrt(1.f - b * b);  // |b| > 1: one disc holds the other
     vec<2, T> p = xy(p3);
     p.x = abs(p.x);
     T k = dot(p, c2::cv<T>(-b, aa));
@@ -321,7 +325,7 @@ struct Pie {
 struct CutDisk {
   template <class T>
   static T f(const vec<3, T>& p3, const float* a) {
-    const float r = a[0], h = a[1], w = std::sqrt(r * r - h * h);
+    const float r = a[0], h = a[1], w = std::sqrt(std::fmax(r * r - h * h, 0.f));
     vec<2, T> p = xy(p3);
     p.x = abs(p.x);
     T s = max(T(h - r) * p.x * p.x + T(w * w) * (T(h + r) - T(2.f) * p.y), T(h) * p.x - T(w) * p.y);
@@ -361,7 +365,7 @@ struct Ring {
 struct Vesica {
   template <class T>
   static T f(const vec<3, T>& p3, const float* a) {
-    const float r = a[0], d = a[1], b = std::sqrt(r * r - d * d);
+    const float r = a[0], d = a[1], b = std::sqrt(std::fmax(r * r - d * d, 0.f));
     vec<2, T> p = abs(xy(p3));
     T c = less(p.x * T(b), (p.y - T(b)) * T(d));
     return select(c, length(p - c2::cv<T>(0.f, b)), length(p - c2::cv<T>(-d, 0.f)) - T(r));
@@ -516,7 +520,7 @@ struct Parabola {
     vec<2, T> p = xy(p3);
     p.x = abs(p.x);
     T x = parabola_foot(p.x, p.y, k);
-    return length(p - vec<2, T>{x, T(k) * x * x}) * sign(p.x - x);
+    return length(p - vec<2, T>{x, T(k) * x * x}) * (T(1.f) - T(2.f) * less(T(k) * p.x * p.x, p.y));
   }
 };
 
@@ -617,6 +621,64 @@ struct CircleWave {
     T d1 = select(less(T(co.x) * p.y, T(co.y) * p.x), length(p - cot), abs(length(p) - T(ra)));
     T d2 = select(less(T(co.x) * p2.y, T(co.y) * p2.x), length(p2 - cot), abs(length(p2) - T(ra)));
     return min(d1, d2);
+  }
+};
+
+// horseshoe(angle, r, w): the arc of radius r about +y with half-aperture `angle` (in (0, pi)),
+// continued at both ends by straight tangent legs of length w.x, all of half-width w.y with
+// flat ends. Beyond the cut (s > 0) the frame (s, n) is the leg's; before it, the arc's
+// (along-path -l, radial l), and the distance is the box's in that frame.
+struct Horseshoe {
+  template <class T>
+  static T f(const vec<3, T>& p3, const float* a) {
+    const float c = std::cos(a[0]), s = std::sin(a[0]), r = a[1], wx = a[2], wy = a[3];
+    vec<2, T> p = xy(p3);
+    p.x = abs(p.x);
+    T l = length(p);
+    T S = p.x * T(c) - p.y * T(s), N = p.x * T(s) + p.y * T(c);
+    T arc = less_equal(S, T(0.f));
+    vec<2, T> q{select(arc, -l, S) - T(wx), abs(select(arc, l, N) - T(r)) - T(wy)};
+    return length(max(q, T(0.f))) + min(max(q.x, q.y), T(0.f));
+  }
+};
+
+// The signed distance to the simple polygon v[0..n): the nearest edge, and the sign by the
+// crossing number of a ray along +x (each crossing flips it, branch-free).
+template <class T>
+T polygon_sd(const vec<2, T>& p, const vec2* v, int n) {
+  T d = dot2(p - cv<T>(v[0]));
+  T s = T(1.f);
+  for (int i = 0, j = n - 1; i < n; j = i, ++i) {
+    vec2 e = v[j] - v[i];
+    vec<2, T> et = cv<T>(e), w = p - cv<T>(v[i]);
+    const float ee = dot(e, e);
+    vec<2, T> b = w - et * (ee > 0.f ? clamp(dot(w, et) * T(1.f / ee), T(0.f), T(1.f)) : T(0.f));
+    d = min(d, dot2(b));
+    T c1 = less_equal(T(v[i].y), p.y), cc2 = less(p.y, T(v[j].y)), c3 = less(T(e.y) * w.x, T(e.x) * w.y);
+    T all = c1 * cc2 * c3;
+    T none = (T(1.f) - c1) * (T(1.f) - cc2) * (T(1.f) - c3);
+    s = s * (T(1.f) - T(2.f) * (all + none));
+  }
+  return s * sqrt(d);
+}
+
+// stairs(wh, n): n steps of width wh.x and height wh.y rising from the origin to the right,
+// the solid under them down to y = 0: the polygon (0, 0), (0, h), (w, h), (w, 2h), ...,
+// (n w, n h), (n w, 0). n is rounded and taken in [1, 64].
+struct Stairs {
+  template <class T>
+  static T f(const vec<3, T>& p3, const float* a) {
+    const float w = a[0], h = a[1];
+    const int n = static_cast<int>(std::fmin(std::fmax(std::nearbyint(a[2]), 1.f), 64.f));
+    vec2 v[2 * 64 + 2];
+    int k = 0;
+    for (int i = 0; i < n; ++i) {
+      v[k++] = {i * w, i * h};
+      v[k++] = {i * w, (i + 1) * h};
+    }
+    v[k++] = {n * w, n * h};
+    v[k++] = {n * w, 0.f};
+    return polygon_sd(xy(p3), v, k);
   }
 };
 

@@ -1,0 +1,9 @@
+# The core unit and property suite (tests/unit_*.cpp): primitives and operators at
+# hand-computed points, rapidcheck properties (eikonal, rigid motions, tape == direct), the
+# gradient evaluator, the tape passes, materials, and the .vm import against prospero.vm.
+sdfray_test(sdfray_unit_tests
+  ${CMAKE_SOURCE_DIR}/tests/unit_shapes_test.cpp
+  ${CMAKE_SOURCE_DIR}/tests/unit_properties_test.cpp
+  ${CMAKE_SOURCE_DIR}/tests/unit_tape_test.cpp
+  ${CMAKE_SOURCE_DIR}/tests/unit_vm_test.cpp
+)

@@ -1,0 +1,355 @@
+// The tape passes of lowering (translation cancellation, constant folding, common
+// subexpressions, dead code) and the material ids followed through min/max and smooth blends.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+#include <string>
+
+#include "sdfray/eval/point.hpp"
+#include "sdfray/ir/builder.hpp"
+#include "sdfray/ir/tape.hpp"
+#include "sdfray/lang/evaluate.hpp"
+#include "sdfray/scene/scene.hpp"
+#include "sdfray/scene/shape.hpp"
+
+namespace {
+
+using namespace sdfray;
+
+Tape tape_of(const std::string& src) {
+  LoadResult r = load_shape_expression(src);
+  if (!r.scene) {
+    ADD_FAILURE() << "`" << src << "` did not load: " << (r.error ? r.error->format() : "?");
+    return Tape{};
+  }
+  return lower(*r.scene->shape);
+}
+
+// True if the tape adds (or subtracts) a nonzero constant directly to a coordinate.
+bool adds_constant_to_var(const Tape& t) {
+  auto is_var = [&](uint32_t i) {
+    Op o = t.code[i].op;
+    return o == Op::VarX || o == Op::VarY || o == Op::VarZ;
+  };
+  auto is_nonzero_const = [&](uint32_t i) {
+    return t.code[i].op == Op::Const && t.code[i].imm != 0.f;
+  };
+  for (const Instr& in : t.code) {
+    if (in.op != Op::Add && in.op != Op::Sub) continue;
+    if ((is_var(in.a) && is_nonzero_const(in.b)) || (is_var(in.b) && is_nonzero_const(in.a)))
+      return true;
+  }
+  return false;
+}
+
+// The tape's text with constants written in place of their references and their own lines
+// dropped: two tapes that compute the same instructions in the same order, but intern their
+// constants at different places, have the same canonical text.
+std::string canonical(const Tape& t) {
+  std::vector<std::string> name(t.code.size());
+  std::string out;
+  int n = 0;
+  for (size_t i = 0; i < t.code.size(); ++i) {
+    const Instr& in = t.code[i];
+    if (in.op == Op::Const) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.9g", in.imm);
+      name[i] = buf;
+      continue;
+    }
+    name[i] = "v" + std::to_string(n++);
+    const OpInfo& info = op_info(in.op);
+    out += name[i] + " = " + std::string(info.text);
+    if (info.arity >= 1) out += " " + name[in.a];
+    if (info.arity >= 2) out += " " + name[in.b];
+    if (info.arity >= 3) out += " " + name[in.c];
+    if (in.op == Op::Material) out += " #" + std::to_string(static_cast<int>(in.imm));
+    out += "\n";
+  }
+  return out + "out " + name.back() + "\n";
+}
+
+// ---- 5. tape passes ---------------------------------------------------------------------------
+
+TEST(UnitTapePasses, OppositeTranslationsCancel) {
+  const Tape plain = tape_of("sphere(1)");
+  const Tape moved = tape_of("sphere(1).translate([1, 0, 0]).translate([-1, 0, 0])");
+  EXPECT_FALSE(adds_constant_to_var(moved)) << moved.to_text();
+  EXPECT_EQ(canonical(moved), canonical(plain)) << moved.to_text();
+  EXPECT_EQ(moved.size(), plain.size());
+  const Tape moved3 = tape_of("sphere(1).translate([1, 2, 3]).translate([-1, -2, -3])");
+  EXPECT_FALSE(adds_constant_to_var(moved3)) << moved3.to_text();
+  EXPECT_EQ(canonical(moved3), canonical(plain)) << moved3.to_text();
+  // A single translation does add its offset.
+  EXPECT_TRUE(adds_constant_to_var(tape_of("sphere(1).translate([1, 0, 0])")));
+}
+
+TEST(UnitTapePasses, TranslationsMergeIntoOneOffset) {
+  const Tape two = tape_of("sphere(1).translate([1, 0, 0]).translate([0.5, 0, 0])");
+  const Tape one = tape_of("sphere(1).translate([1.5, 0, 0])");
+  EXPECT_EQ(canonical(two), canonical(one)) << two.to_text();
+  EXPECT_EQ(two.count(Op::Add), one.count(Op::Add));
+  EXPECT_EQ(two.size(), one.size());
+}
+
+TEST(UnitTapePasses, ConstantArgumentsAreFolded) {
+  const Tape t = tape_of("box([2 * 0.25, 1, 1])");
+  EXPECT_EQ(t.count(Op::Mul), 0u) << t.to_text();
+  const std::string text = t.to_text();
+  EXPECT_NE(text.find("const -0.5\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("const 0.25\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("const 2\n"), std::string::npos) << text;
+  EXPECT_EQ(t.to_text(), tape_of("box([0.5, 1, 1])").to_text());
+}
+
+TEST(UnitTapePasses, BuilderFoldsConstantInstructions) {
+  // A field's expression built by hand: p.x + (2 + 3) * 4 folds to p.x + 20.
+  auto k = [](float v) {
+    auto e = std::make_shared<Expr>();
+    e->op = Op::Const;
+    e->imm = v;
+    return ExprPtr(e);
+  };
+  auto op2 = [](Op op, ExprPtr a, ExprPtr b) {
+    auto e = std::make_shared<Expr>();
+    e->op = op;
+    e->a = std::move(a);
+    e->b = std::move(b);
+    return ExprPtr(e);
+  };
+  auto x = std::make_shared<Expr>();
+  x->op = Op::VarX;
+  ExprPtr e = op2(Op::Add, x, op2(Op::Mul, op2(Op::Add, k(2), k(3)), k(4)));
+  ShapePtr s = make_field(3, e, 1.f, true);
+  const Tape t = lower(*s);
+  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 const 20\n_2 add _0 _1\n");
+  PointEvaluator pe(t);
+  EXPECT_FLOAT_EQ(pe.eval({1.5f, 0, 0}), 21.5f);
+
+  // Fully constant: the tape is one constant.
+  ShapePtr c = make_field(3, op2(Op::Mul, op2(Op::Add, k(2), k(3)), k(4)), 1.f, true);
+  const Tape tc = lower(*c);
+  EXPECT_EQ(tc.to_text(), "_0 const 20\n");
+
+  // The builder directly: folding, identities, and hash-consing.
+  TapeBuilder b;
+  const uint32_t vx = b.var(0);
+  float v = 0;
+  EXPECT_TRUE(b.is_const(b.emit(Op::Sqrt, b.constant(16.f)), &v));
+  EXPECT_EQ(v, 4.f);
+  EXPECT_TRUE(b.is_const(b.emit(Op::Max, b.constant(-1.f), b.constant(2.f)), &v));
+  EXPECT_EQ(v, 2.f);
+  EXPECT_EQ(b.emit(Op::Add, vx, b.constant(0.f)), vx);  // x + 0
+  EXPECT_EQ(b.emit(Op::Mul, vx, b.constant(1.f)), vx);  // x * 1
+  EXPECT_EQ(b.emit(Op::Min, vx, vx), vx);               // min(x, x)
+  const uint32_t s1 = b.emit(Op::Sin, vx), s2 = b.emit(Op::Sin, vx);
+  EXPECT_EQ(s1, s2);  // computed once
+  EXPECT_EQ(b.emit(Op::Add, vx, s1), b.emit(Op::Add, s1, vx));  // commutative: one form
+}
+
+TEST(UnitTapePasses, ZeroTimesXIsNotFolded) {
+  // 0 * x is NaN for x = inf or NaN, so it must stay (NaN-safety).
+  TapeBuilder b;
+  const uint32_t vx = b.var(0);
+  float v;
+  EXPECT_FALSE(b.is_const(b.emit(Op::Mul, vx, b.constant(0.f)), &v));
+}
+
+TEST(UnitTapePasses, RepeatedSubexpressionComputedOnce) {
+  const Tape t = tape_of("sphere(1).translate([1, 0, 0]) | sphere(1).translate([1, 0, 0]).round(0.1)");
+  EXPECT_EQ(t.count(Op::Sqrt), 1u) << t.to_text();
+  EXPECT_EQ(t.count(Op::Min), 1u) << t.to_text();
+  PointEvaluator pe(t);
+  EXPECT_NEAR(pe.eval({1, 0, 0}), -1.1f, 1e-6f);
+  EXPECT_NEAR(pe.eval({3, 0, 0}), 0.9f, 1e-6f);
+  // A union of a shape with itself is the shape.
+  EXPECT_EQ(tape_of("sphere(1) | sphere(1)").to_text(), tape_of("sphere(1)").to_text());
+}
+
+TEST(UnitTapePasses, LetBoundShapeComputedOnce) {
+  LoadResult r = load_scene_text("<test>", "let b = torus(1, 0.25);\nscene = b.round(0.1) | b.onion(0.05) | b;\n");
+  ASSERT_TRUE(r.scene) << (r.error ? r.error->format() : "?");
+  const Tape t = compile(*r.scene);
+  EXPECT_EQ(t.count(Op::Sqrt), 2u) << t.to_text();  // length(p.xz) and length(q), once each
+}
+
+TEST(UnitTapePasses, DeadCodeIsRemoved) {
+  // Nested scales cancel: every instruction of p * 2 then * 0.5 (and of d * 2 * 0.5) is dead.
+  const Tape plain = tape_of("sphere(1)");
+  const Tape scaled = tape_of("sphere(1).scale(2).scale(0.5)");
+  EXPECT_EQ(scaled.count(Op::Mul), 0u) << scaled.to_text();
+  EXPECT_EQ(scaled.to_text(), plain.to_text());
+  // scale(1) and translate([0, 0, 0]) leave nothing behind.
+  EXPECT_EQ(tape_of("sphere(1).scale(1).translate([0, 0, 0])").to_text(), plain.to_text());
+
+  // The builder: instructions the output does not use are dropped, the rest renumbered.
+  TapeBuilder b;
+  const uint32_t vx = b.var(0), vy = b.var(1);
+  b.emit(Op::Sin, vy);                                  // dead
+  b.emit(Op::Mul, vy, b.constant(3.f));                 // dead
+  const uint32_t out = b.emit(Op::Add, vx, b.constant(1.f));
+  const Tape t = b.finish(out, 3);
+  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 const 1\n_2 add _0 _1\n");
+  EXPECT_EQ(t.count(Op::VarY), 0u);
+  EXPECT_EQ(t.count(Op::Sin), 0u);
+  EXPECT_EQ(t.output(), 2u);
+}
+
+TEST(UnitTapePasses, TapeDimension) {
+  EXPECT_EQ(tape_of("circle(1)").dim, 2);
+  EXPECT_EQ(tape_of("circle(1).extrude(1)").dim, 3);
+  EXPECT_EQ(tape_of("sphere(1)").dim, 3);
+}
+
+// ---- 6. materials -----------------------------------------------------------------------------
+
+const char* kMaterials =
+    "material a { color: [1, 0, 0] }\n"
+    "material b { color: [0, 0, 1] }\n";
+
+Scene scene_of(const std::string& shape) {
+  LoadResult r = load_scene_text("<test>", std::string(kMaterials) + "scene = " + shape + ";\n");
+  if (!r.scene) {
+    ADD_FAILURE() << shape << ": " << (r.error ? r.error->format() : "?");
+    return Scene{};
+  }
+  return *r.scene;
+}
+
+TEST(UnitMaterials, IdsThroughUnion) {
+  Scene sc = scene_of("sphere(1).material(a) | box([1, 1, 1]).translate([3, 0, 0]).material(b)");
+  ASSERT_TRUE(sc.shape);
+  ASSERT_EQ(sc.materials.size(), 4u);
+  EXPECT_EQ(sc.materials[2].name, "a");
+  EXPECT_EQ(sc.materials[3].name, "b");
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+  EXPECT_NEAR(pe.eval_material({0, 0, 0}, &m), -1.f, 1e-6f);
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.weight, 0.f);
+  EXPECT_NEAR(pe.eval_material({3, 0, 0}, &m), -1.f, 1e-6f);
+  EXPECT_EQ(m.id, 3);
+  EXPECT_EQ(m.weight, 0.f);
+  pe.eval_material({-5, 0, 0}, &m);
+  EXPECT_EQ(m.id, 2);
+  pe.eval_material({8, 0, 0}, &m);
+  EXPECT_EQ(m.id, 3);
+  // eval_material returns the same distance as eval.
+  EXPECT_EQ(pe.eval_material({1.7f, 0.2f, 0}, &m), pe.eval({1.7f, 0.2f, 0}));
+}
+
+TEST(UnitMaterials, IdsThroughIntersectionAndDifference) {
+  // max picks the larger: in an intersection the surface belongs to the farther shape.
+  Scene sc = scene_of("sphere(1).material(a) & box([1, 1, 1]).translate([1, 0, 0]).material(b)");
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+  pe.eval_material({-0.9f, 0, 0}, &m);  // sphere -0.1, box 0.9: the box's side wins
+  EXPECT_EQ(m.id, 3);
+  pe.eval_material({0.9f, 0, 0}, &m);   // sphere -0.1, box -0.9: the sphere's
+  EXPECT_EQ(m.id, 2);
+  pe.eval_material({0.2f, 0, 0}, &m);   // sphere -0.8, box -0.2: the box's
+  EXPECT_EQ(m.id, 3);
+  pe.eval_material({0.5f, 0.8f, 0}, &m);  // sphere ~-0.057, box -0.2: the sphere's
+  EXPECT_EQ(m.id, 2);
+  // In a difference, the carved surface takes the carving shape's material.
+  Scene sd = scene_of("box([1, 1, 1]).material(a) - sphere(0.5).translate([1, 0, 0]).material(b)");
+  const Tape td = compile(sd);
+  PointEvaluator pd(td);
+  pd.eval_material({0.6f, 0, 0}, &m);  // box -0.4, -sphere = 0.1: in the cut, the sphere's
+  EXPECT_EQ(m.id, 3);
+  pd.eval_material({-0.9f, 0, 0}, &m);  // box -0.1, -sphere = -1.4: the box
+  EXPECT_EQ(m.id, 2);
+}
+
+TEST(UnitMaterials, OuterMaterialOverridesInner) {
+  Scene sc = scene_of("(sphere(1).material(a) | sphere(1).translate([3, 0, 0])).material(b)");
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+  pe.eval_material({0, 0, 0}, &m);
+  EXPECT_EQ(m.id, 3);
+  pe.eval_material({3, 0, 0}, &m);
+  EXPECT_EQ(m.id, 3);
+}
+
+TEST(UnitMaterials, SmoothUnionBlendWeight) {
+  // a = sphere(1), b = sphere(1) at x = 2.5, k = 1: the blend region is |a - b| < 1,
+  // i.e. 0.75 < x < 1.75 on the x axis.
+  Scene sc = scene_of("smooth_union(sphere(1).material(a), sphere(1).translate([2.5, 0, 0]).material(b), 1)");
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+
+  // Outside the blend region: one material, no weight.
+  pe.eval_material({0, 0, 0}, &m);
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.weight, 0.f);
+  pe.eval_material({2.5f, 0, 0}, &m);
+  EXPECT_EQ(m.id, 3);
+  EXPECT_EQ(m.weight, 0.f);
+  pe.eval_material({0.7f, 0, 0}, &m);  // |a - b| = 1.1
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.weight, 0.f);
+
+  // Inside it: the dominant (smaller) side, the other one, and weight h / 2 in (0, 0.5].
+  EXPECT_NEAR(pe.eval_material({1.f, 0, 0}, &m), -0.0625f, 1e-6f);  // a = 0, b = 0.5, h = 0.5
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.other, 3);
+  EXPECT_NEAR(m.weight, 0.25f, 1e-6f);
+  pe.eval_material({1.5f, 0, 0}, &m);  // a = 0.5, b = 0: b dominates, h = 0.5
+  EXPECT_EQ(m.id, 3);
+  EXPECT_EQ(m.other, 2);
+  EXPECT_NEAR(m.weight, 0.25f, 1e-6f);
+  pe.eval_material({1.25f, 0, 0}, &m);  // equidistant: h = 1, the largest weight
+  EXPECT_TRUE(m.id == 2 || m.id == 3);
+  EXPECT_EQ(m.other, m.id == 2 ? 3 : 2);
+  EXPECT_NEAR(m.weight, 0.5f, 1e-6f);
+  for (int i = 0; i < 18; ++i) {
+    if (i == 9) continue;  // x = 1.25: the tie
+    const float x = 0.8f + 0.05f * static_cast<float>(i);
+    pe.eval_material({x, 0.1f, 0}, &m);
+    EXPECT_GT(m.weight, 0.f) << x;
+    EXPECT_LE(m.weight, 0.5f) << x;
+    EXPECT_EQ(m.id, x < 1.25f ? 2 : 3) << x;
+  }
+}
+
+TEST(UnitMaterials, SmoothUnionOfOneMaterialHasNoBlend) {
+  Scene sc = scene_of("smooth_union(sphere(1), sphere(1).translate([2.5, 0, 0]), 1).material(a)");
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+  pe.eval_material({1.25f, 0, 0}, &m);
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.weight, 0.f);
+}
+
+TEST(UnitMaterials, SmoothIntersectionAndDifferenceReportADominantSide) {
+  Scene si = scene_of("smooth_intersection(sphere(1).material(a), sphere(1).translate([1, 0, 0]).material(b), 0.5)");
+  const Tape ti = compile(si);
+  PointEvaluator pi(ti);
+  MaterialSample m;
+  pi.eval_material({-0.9f, 0, 0}, &m);  // a = -0.1, b = 0.9: b is the farther, it dominates
+  EXPECT_EQ(m.id, 3);
+  EXPECT_EQ(m.weight, 0.f);
+  pi.eval_material({0.5f, 0, 0}, &m);  // equidistant: fully in the blend
+  EXPECT_TRUE(m.id == 2 || m.id == 3);
+  EXPECT_NEAR(m.weight, 0.5f, 1e-6f);
+
+  Scene sd = scene_of("smooth_difference(sphere(1).material(a), sphere(1).translate([1.5, 0, 0]).material(b), 1)");
+  const Tape td = compile(sd);
+  PointEvaluator pd(td);
+  pd.eval_material({-0.5f, 0, 0}, &m);  // -a = 0.5, b = 1: h = 0.5, a dominates
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.other, 3);
+  EXPECT_NEAR(m.weight, 0.25f, 1e-6f);
+  pd.eval_material({-2.f, 0, 0}, &m);
+  EXPECT_EQ(m.id, 2);
+  EXPECT_EQ(m.weight, 0.f);
+}
+
+}  // namespace
