@@ -65,7 +65,7 @@ std::vector<CatalogCase> catalog_cases_operators() {
       {"box([0.8, 0.1, 0.2]).bend(0.8)",
        [](vec3 p) {
          float a = 0.8f * p.x, c = std::cos(a), s = std::sin(a);
-         return in_box(vec3{c * p.x - s * p.y, s * p.x + c * p.y, p.z}, vec3{0.8f, 0.1f, 0.2f});
+         return in_box(vec3{c * p.x + s * p.y, -s * p.x + c * p.y, p.z}, vec3{0.8f, 0.1f, 0.2f});
        },
        {-1, -1, -1}, {1, 1, 1}, {}},
       {"box([0.4, 0.2, 0.3]).round(0.1)",

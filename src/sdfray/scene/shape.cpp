@@ -215,16 +215,10 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
       s->exact = child_exact;
       if (lc >= 0.f) s->lipschitz = std::max(lc, 1.f);
       break;
-    case NodeKind::ScaleAxes: {
-      float lo = std::min({s->params[0], s->params[1], s->params[2]});
-      float hi = std::max({s->params[0], s->params[1], s->params[2]});
-      if (s->dim == 2) {
-        lo = std::min(s->params[0], s->params[1]);
-        hi = std::max(s->params[0], s->params[1]);
-      }
-      if (lc >= 0.f) s->lipschitz = lc * hi / lo;
+    case NodeKind::ScaleAxes:
+      // f(p / s) * min(s): its gradient is grad f scaled per axis by min(s) / s_i <= 1, so the
+      // child's bound holds; the field is a bound (it under-estimates along the longer axes).
       break;
-    }
     case NodeKind::Twist:
     case NodeKind::Bend: {
       const Bounds& b = children[0]->bounds;
@@ -401,7 +395,8 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
     case NodeKind::Bend: {
       T ang = T(a[0]) * p.x;
       T c = cos(ang), sn = sin(ang);
-      vec<3, T> q{c * p.x - sn * p.y, sn * p.x + c * p.y, p.z};
+      // opCheapBend: q.xy = mat2(c, -s, s, c) * p.xy in GLSL's column-major reading.
+      vec<3, T> q{c * p.x + sn * p.y, -sn * p.x + c * p.y, p.z};
       return sub(*ch[0], q);
     }
     case NodeKind::Round:
