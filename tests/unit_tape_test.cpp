@@ -353,3 +353,20 @@ TEST(UnitMaterials, SmoothIntersectionAndDifferenceReportADominantSide) {
 }
 
 }  // namespace
+
+namespace sdfray {
+namespace {
+
+TEST(UnitMaterials, AConstantFieldKeepsItsMaterial) {
+  // field(p => 1) folds to a constant; its material must still reach the tape.
+  Scene sc = scene_of("field(p => 1).material(a) & sphere(5)");
+  ASSERT_TRUE(sc.shape);
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  MaterialSample m;
+  EXPECT_EQ(pe.eval_material({0, 0, 0}, &m), 1.f);
+  EXPECT_EQ(m.id, 2);
+}
+
+}  // namespace
+}  // namespace sdfray

@@ -273,12 +273,16 @@ ShapePtr make_displace(ShapePtr child, ExprPtr e, float lipschitz, SourceLoc loc
 namespace {
 
 template <class T>
-T tag_material(const T& v, int) {
+T tag_material(const T& v, int, const vec<3, T>&) {
   return v;
 }
 template <>
-Sym tag_material<Sym>(const Sym& v, int id) {
-  return v.is_const() ? v : sym_op(Op::Material, v, Sym(), Sym(), static_cast<float>(id));
+Sym tag_material<Sym>(const Sym& v, int id, const vec<3, Sym>& p) {
+  if (!v.is_const()) return sym_op(Op::Material, v, Sym(), Sym(), static_cast<float>(id));
+  // A constant field still names its material: tag it in the tape the point lives in.
+  TapeBuilder* b = p.x.b ? p.x.b : (p.y.b ? p.y.b : p.z.b);
+  if (!b) return v;
+  return Sym(b, b->emit(Op::Material, b->constant(v.c), 0, 0, static_cast<float>(id)));
 }
 
 // Evaluates a lambda's expression DAG at p, each shared subexpression once.
@@ -439,7 +443,7 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
       return sub(*ch[0], q);
     }
     case NodeKind::Material:
-      return tag_material(sub(*ch[0], p), s.material);
+      return tag_material(sub(*ch[0], p), s.material, p);
     case NodeKind::Field:
       return ExprEval<T>{p, {}}(s.expr[0].get());
     case NodeKind::Warp: {
