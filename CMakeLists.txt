@@ -41,6 +41,8 @@ add_library(sdfray_core STATIC
   src/sdfray/check/lipschitz.cpp
   src/sdfray/check/check.cpp
   src/sdfray/io/image.cpp
+  src/sdfray/io/font.cpp
+  src/sdfray/render/aov_output.cpp
 )
 add_library(sdfray::core ALIAS sdfray_core)
 target_include_directories(sdfray_core PUBLIC src)

@@ -3,7 +3,7 @@
 and measures each row against its baseline in the same run, alternating the programs so that
 machine noise falls on both. Outputs are checked: a fast wrong image does not count.
 
-Usage: bench/run.py [--runs N] [--only thesis]
+Usage: bench/run.py [--runs N] [--only thesis|marching ...]
 Prints a Markdown table (paste it into bench/README.md with the machine and the date).
 """
 import argparse
@@ -118,15 +118,60 @@ def row_thesis(runs, tmp, native, glsl):
     return rows
 
 
+def gallery_scenes():
+    out = []
+    for sub in ("", "thesis", "artifacts"):
+        d = os.path.join(ROOT, "examples", sub)
+        out += sorted(os.path.join(d, f) for f in os.listdir(d) if f.endswith(".sdfr"))
+    return out
+
+
+MARCH_MODES = [
+    ("sphere, k = 1", ["--set", "march=sphere", "--set", "relaxation=1"]),
+    ("overrelaxed, k = 1", ["--set", "march=overrelaxed", "--set", "relaxation=1"]),
+    ("sphere, auto", ["--set", "march=sphere", "--set", "relaxation=auto"]),
+]
+
+
+def row_marching(runs, tmp):
+    """Steps per ray and time of the three marching modes on every 3D gallery scene at 640x360,
+    each image compared with a reference traced with a small fixed step (k = 0.25, 4,000 steps)."""
+    rows = []
+    size = ["--width", "640", "--height", "360", "--threads", "2"]
+    for scene in gallery_scenes():
+        name = os.path.relpath(scene, os.path.join(ROOT, "examples"))
+        _, j, _ = sdfray_render(scene, f"{tmp}/probe.ppm", ["--width", "8", "--height", "8"])
+        if j["dim"] != 3:
+            continue
+        sdfray_render(scene, f"{tmp}/ref.ppm", size + ["--set", "relaxation=0.25", "--set", "max_steps=4000"])
+        for mode, extra in MARCH_MODES:
+            times = []
+            for _ in range(runs):
+                ms, j, rss = sdfray_render(scene, f"{tmp}/m.ppm", size + extra)
+                times.append(ms)
+            mean, off = compare(f"{tmp}/m.ppm", f"{tmp}/ref.ppm")
+            rows.append((f"{name}, {mode}", f"{statistics.median(times):.0f}",
+                         f"{j['mean_steps_primary']:.1f} / {j['mean_steps_shadow']:.1f}", f"{rss:.0f}",
+                         f"k = {j['relaxation']:.3g}; vs fine reference: mean {mean:.3f}, >2: {100*off:.2f} %"))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--only", choices=["thesis", "marching"], action="append",
+                    help="run only these tables (default: all)")
     args = ap.parse_args()
     if not os.path.isdir(SHARED):
         sys.exit(f"the benchmark inputs are missing: {SHARED}")
     native, glsl = build()
+    only = set(args.only or ["thesis", "marching"])
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        rows = row_thesis(args.runs, tmp, native, glsl)
+        if "thesis" in only:
+            rows += row_thesis(args.runs, tmp, native, glsl)
+        if "marching" in only:
+            rows += row_marching(args.runs, tmp)
     print("| workload | median ms | steps per ray (primary / shadow) | peak RSS MiB | check and ratio |")
     print("|---|---:|---:|---:|---|")
     for r in rows:

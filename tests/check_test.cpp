@@ -52,12 +52,14 @@ TEST(Artifacts, AutoRelaxationRemovesTheTwistedBoxArtifacts) {
   Tape raw = compile(s);
   // The reference: tiny fixed steps, enough of them.
   PixelTrace ref = trace_pixels(s, raw, 0.1f, 20000, w, h);
-  PixelTrace k1 = trace_pixels(s, raw, 1.f, 4000, w, h);
+  PixelTrace k1 = trace_pixels(s, raw, 1.f, s.render.max_steps, w, h);
   Scene automatic = s;
   automatic.render.relaxation_auto = true;
   MarchingField field = prepare_marching(automatic);
   EXPECT_NEAR(field.relaxation, 1.f / s.shape->lipschitz, 1e-6f);
-  PixelTrace au = trace_pixels(s, field.tape, field.relaxation, 4000, w, h);
+  // "auto" divides the step budget by k: steps k times shorter, as many more of them.
+  EXPECT_EQ(field.max_steps, static_cast<int>(std::ceil(s.render.max_steps / static_cast<double>(field.relaxation))));
+  PixelTrace au = trace_pixels(s, field.tape, field.relaxation, field.max_steps, w, h);
   const int bad_k1 = count_differences(k1, ref), bad_auto = count_differences(au, ref);
   EXPECT_GT(bad_k1, 20) << "k = 1 should show holes or rim artifacts on this field";
   EXPECT_EQ(bad_auto, 0) << "relaxation auto should trace like the reference";
@@ -72,7 +74,7 @@ TEST(Check, NamesTheTwistAndRecommendsOneOverL) {
   Scene s = load_file("examples/artifacts/twisted_box.sdfr");
   CheckReport r = check_scene(s);
   EXPECT_EQ(r.verdict, "over-estimating");
-  EXPECT_NE(r.culprit.find("`twist` at 7:"), std::string::npos) << r.culprit;
+  EXPECT_NE(r.culprit.find("`twist` at 8:"), std::string::npos) << r.culprit;
   // The analytic bound L = sqrt(1 + (k r)^2), r the largest distance from the axis in the box.
   const float kr = 10.f * std::sqrt(0.5f * 0.5f + 0.05f * 0.05f);
   const float analytic = std::sqrt(1.f + kr * kr);

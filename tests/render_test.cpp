@@ -295,7 +295,7 @@ TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
   auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
   std::filesystem::create_directories(dir);
   auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 32 --height 18 " +
-                     "--set eye=[0,20,-4] --set max_steps=4 --json --quiet -o " + (dir / "s.png").string());
+                     "--set eye=[0,20,-4] --set max_steps=4 --set relaxation=1 --json --quiet -o " + (dir / "s.png").string());
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;
 }

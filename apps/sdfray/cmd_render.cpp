@@ -13,6 +13,7 @@
 #include "common.hpp"
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/ir/builder.hpp"
+#include "sdfray/render/aov_output.hpp"
 #include "sdfray/render/render.hpp"
 
 namespace sdfray::cli {
@@ -24,7 +25,7 @@ struct RenderCliOptions {
   std::optional<int> width, height, samples;
   int threads = 0;
   std::optional<float> time;
-  std::vector<std::string> sets;
+  std::vector<std::string> sets, aovs;
   bool stats = false, json = false, quiet = false, no_prune = false;
 };
 
@@ -69,8 +70,28 @@ int run_render(const RenderCliOptions& o) {
     std::string_view v(o.output), x(suffix);
     return v.size() >= x.size() && v.substr(v.size() - x.size()) == x;
   };
-  if (!ends_with(".png") && !ends_with(".ppm"))
-    return report_usage(fmt::format("-o {}: the output must end in .png or .ppm", o.output));
+  const bool exr = ends_with(".exr");
+  if (!ends_with(".png") && !ends_with(".ppm") && !exr)
+    return report_usage(fmt::format("-o {}: the output must end in .png, .ppm or .exr", o.output));
+  // AOV layers: a comma-separated list, repeatable; "all" names every one.
+  unsigned aovs = 0;
+  for (const std::string& list : o.aovs) {
+    size_t start = 0;
+    while (start <= list.size()) {
+      size_t comma = list.find(',', start);
+      std::string name = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      start = comma == std::string::npos ? list.size() + 1 : comma + 1;
+      if (name == "all") {
+        aovs |= (1u << kAovCount) - 1 - aov_bit(Aov::Color);
+        continue;
+      }
+      auto a = aov_from_name(name);
+      if (!a)
+        return report_usage(fmt::format(
+            "--aov: unknown layer `{}` (expected depth, normal, steps, reason, material, f, color or all)", name));
+      aovs |= aov_bit(*a);
+    }
+  }
   LoadOptions lo;
   if (o.time) lo.time = *o.time;
   LoadResult r = load_any(o.scene, lo);
@@ -101,10 +122,19 @@ int run_render(const RenderCliOptions& o) {
   const bool scene_auto = scene.render.relaxation_auto;
   scene.render.relaxation = field.relaxation;
   scene.render.relaxation_auto = false;
+  scene.render.max_steps = field.max_steps;
   if (!o.pixel.empty()) return trace_pixel(scene, tape, o.pixel);
+  if (scene.dim == 2) {
+    for (Aov a : {Aov::Depth, Aov::Normal, Aov::Steps, Aov::Reason})
+      if (aovs & aov_bit(a))
+        return report_usage(fmt::format("--aov {}: the layer needs a 3D scene; {} is 2D (2D layers: f, material, color)",
+                                        aov_name(a), scene.source_name));
+  }
+  if (exr) aovs |= aov_bit(Aov::Color);
 
   RenderOptions ro;
   ro.threads = o.threads;
+  ro.aovs = aovs;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
   if (bar) {
@@ -127,17 +157,36 @@ int run_render(const RenderCliOptions& o) {
     d.exit_code = kExitNoInput;
     return report(d);
   }
-  if (auto err = write_image(o.output, res.image, scene.render.gamma)) {
+  auto cant_write = [&](const std::string& message) {
     Diagnostic d;
-    d.message = *err;
+    d.message = message;
     d.exit_code = kExitCantCreate;
     return report(d);
+  };
+  std::vector<std::string> written;
+  if (exr) {
+    if (auto err = write_exr(o.output, res.aov)) return cant_write(*err);
+  } else {
+    if (auto err = write_image(o.output, res.image, scene.render.gamma)) return cant_write(*err);
+    AovLegend legend;
+    legend.epsilon = scene.render.epsilon;
+    legend.max_steps = scene.render.max_steps;
+    for (const Material& m : scene.materials) legend.material_names.push_back(m.name);
+    for (int i = 0; i < kAovCount; ++i) {
+      Aov a = static_cast<Aov>(i);
+      if (!res.aov.has(a)) continue;
+      std::string path = aov_picture_path(o.output, a);
+      if (auto err = write_image(path, aov_picture(res.aov, a, legend), 2.2f)) return cant_write(*err);
+      written.push_back(path);
+    }
   }
   const RenderStats& st = res.stats;
   const double prim = static_cast<double>(std::max<uint64_t>(st.primary_rays, 1));
   if (o.json) {
     nlohmann::json j;
     j["output"] = o.output;
+    j["aov_pictures"] = written;
+    j["dim"] = scene.dim;
     j["width"] = scene.render.width;
     j["height"] = scene.render.height;
     j["samples"] = scene.render.samples;
@@ -160,10 +209,11 @@ int run_render(const RenderCliOptions& o) {
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
-    s += fmt::format("marching  k = {:.4g}{}\n", field.relaxation,
+    s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
                                               field.lipschitz.estimated ? " estimated" : "")
-                                : "");
+                                : "",
+                     field.max_steps);
     if (scene.dim == 2) {
       s += fmt::format("samples   {} field evaluations (one per sample)\n", st.primary_rays);
     } else {
@@ -171,6 +221,7 @@ int run_render(const RenderCliOptions& o) {
       s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,
                        st.max_steps_seen, st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0);
     }
+    for (const std::string& w : written) s += fmt::format("aov       {}\n", w);
     if (scene.dim == 3)
       s += fmt::format("reasons   hit {:.2f} %, max distance {:.2f} %, max steps {:.2f} %\n",
                        100.0 * st.reasons[0] / prim, 100.0 * st.reasons[1] / prim, 100.0 * st.reasons[2] / prim);
@@ -184,7 +235,11 @@ int run_render(const RenderCliOptions& o) {
 std::function<int()> add_render(CLI::App& app) {
   auto o = std::make_shared<RenderCliOptions>();
   app.add_option("scene", o->scene, "Scene file (.sdfr, .vm); `-` reads a scene from stdin")->required();
-  app.add_option("-o,--output", o->output, "Output image: .png or .ppm (default out.png)");
+  app.add_option("-o,--output", o->output,
+                 "Output image: .png or .ppm (default out.png), or .exr for float layers (beauty and --aov)");
+  app.add_option("--aov", o->aovs,
+                 "Diagnostic layers, comma-separated: depth, normal, steps, reason, material, f, color, all; "
+                 "as false-colour PNGs beside a PNG output (out-depth.png, ...) or EXR layers");
   app.add_option("--width", o->width, "Image width in pixels");
   app.add_option("--height", o->height, "Image height in pixels");
   app.add_option("--samples", o->samples, "Samples per pixel (a square number: 1, 4, 9, ...)");

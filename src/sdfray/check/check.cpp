@@ -83,7 +83,7 @@ CheckReport check_scene(const Scene& scene) {
   if (scene.dim == 3 && bound > 1.002f && !scene.render.relaxation_auto && scene.render.relaxation > 1.f / bound * 1.01f) {
     r.advice.push_back({"relaxation", fmt::format("{:.3g}", 1.f / bound),
                         fmt::format("the field over-estimates by up to {:.3g}x ({}); steps of f * k with k = 1/L "
-                                    "cannot overshoot (or use \"auto\", which scales only the offending node)",
+                                    "cannot overshoot (or use \"auto\", which steps by f / L with a step budget 1/k times larger)",
                                     bound, r.culprit.empty() ? "measured" : r.culprit)});
   }
   if (scene.dim == 3 && r.max_steps_rays > 0) {

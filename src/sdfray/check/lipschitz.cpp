@@ -1,6 +1,7 @@
 #include "sdfray/check/lipschitz.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "sdfray/eval/gradient.hpp"
@@ -97,11 +98,14 @@ MarchingField prepare_marching(const Scene& scene) {
   if (!scene.render.relaxation_auto) {
     m.tape = compile(scene);
     m.relaxation = scene.render.relaxation;
+    m.max_steps = scene.render.max_steps;
     return m;
   }
   m.lipschitz = field_lipschitz(scene);
   m.tape = compile(scene);
   m.relaxation = 1.f / m.lipschitz.bound;
+  const double budget = std::ceil(static_cast<double>(scene.render.max_steps) / m.relaxation);
+  m.max_steps = static_cast<int>(std::min(budget, 1e6));
   return m;
 }
 

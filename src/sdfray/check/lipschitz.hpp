@@ -26,6 +26,9 @@ LipschitzInfo field_lipschitz(const Scene& scene);
 struct MarchingField {
   Tape tape;
   float relaxation = 1.f;
+  // The step budget: the scene's max_steps, divided by k under "auto" (steps k times shorter
+  // need 1/k times as many to cover the same distance), at most 1,000,000.
+  int max_steps = 256;
   LipschitzInfo lipschitz;
 };
 MarchingField prepare_marching(const Scene& scene);

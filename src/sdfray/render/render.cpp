@@ -18,6 +18,20 @@ uint8_t encode_channel(float v, float gamma) {
   return static_cast<uint8_t>(v * 255.f + 0.5f);
 }
 
+// ---- AOV names ----------------------------------------------------------------------------
+
+namespace {
+constexpr const char* kAovNames[kAovCount] = {"depth", "normal", "steps", "reason", "material", "f", "color"};
+}
+
+const char* aov_name(Aov a) { return kAovNames[static_cast<int>(a)]; }
+
+std::optional<Aov> aov_from_name(std::string_view name) {
+  for (int i = 0; i < kAovCount; ++i)
+    if (name == kAovNames[i]) return static_cast<Aov>(i);
+  return std::nullopt;
+}
+
 // ---- camera --------------------------------------------------------------------------------
 
 CameraRays::CameraRays(const Camera& c, int w, int h) : eye(c.eye), width(w), height(h) {
@@ -303,6 +317,16 @@ struct Worker {
   PointEvaluator point;
   BatchEvaluator batch;
   RenderStats stats;
+  // Per-ray values of the last packet, for the AOVs (filled only when `record_aov`).
+  struct AovSample {
+    float t = 0.f, f = 0.f;
+    int steps = 0;
+    Termination reason = Termination::MaxDistance;
+    vec3 n{0, 0, 0};
+    int material = 0;
+  };
+  bool record_aov = false, record_material = false;
+  AovSample aov[BatchEvaluator::kLanes];
 
   Worker(const Scene& sc, const Tape& tp, const std::vector<Light>& ls, const std::vector<const ImageF*>& im)
       : scene(sc), tape(tp), lights(ls), images(im), cam(sc.camera, sc.render.width, sc.render.height),
@@ -324,6 +348,8 @@ struct Worker {
       stats.reasons[static_cast<int>(hit[i].reason)]++;
       stats.ended_inside += hit[i].f < -s.epsilon;
     }
+    if (record_aov)
+      for (int i = 0; i < n; ++i) aov[i] = {hit[i].t, hit[i].f, hit[i].steps, hit[i].reason, {0, 0, 0}, 0};
     // Hit points, their normals and materials.
     vec3 p[L], nrm[L];
     int hits[L], nh = 0;
@@ -339,6 +365,8 @@ struct Worker {
     normals(nh, hits, p, hit, nrm);
     MaterialSample mat[L];
     for (int k = 0; k < nh; ++k) point.eval_material(p[hits[k]], &mat[hits[k]]);
+    if (record_aov)
+      for (int k = 0; k < nh; ++k) aov[hits[k]].n = nrm[hits[k]], aov[hits[k]].material = index(mat[hits[k]].id);
     // Light by light: the diffuse term, then a shadow packet for the points it reaches.
     vec3 intensity[L];
     float occlusion[L];
@@ -444,6 +472,16 @@ struct Worker {
     for (int k = 0; k < nh; ++k) occ[hits[k]] = std::clamp(1.f - s.ao * sum[k], 0.f, 1.f);
   }
 
+  static void store_aov(AovImages& out, int x, int y, const AovSample& a) {
+    const size_t i = static_cast<size_t>(y) * out.width + x;
+    if (out.has(Aov::Depth)) out.depth[i] = a.t;
+    if (out.has(Aov::Normal)) out.normal[3 * i] = a.n.x, out.normal[3 * i + 1] = a.n.y, out.normal[3 * i + 2] = a.n.z;
+    if (out.has(Aov::Steps)) out.steps[i] = static_cast<float>(a.steps);
+    if (out.has(Aov::Reason)) out.reason[i] = static_cast<float>(a.reason);
+    if (out.has(Aov::Material)) out.material[i] = static_cast<float>(a.material);
+    if (out.has(Aov::F)) out.f[i] = a.f;
+  }
+
   int index(int id) const { return (id <= 0 || id >= static_cast<int>(scene.materials.size())) ? 1 : id; }
   const Material& material(int id) const { return scene.materials[index(id)]; }
 
@@ -474,13 +512,21 @@ struct Worker {
   // 2D: the field over the view, as a picture of the plane.
   void shade_plane(int n, const vec2* q, vec3* colour) {
     constexpr int L = BatchEvaluator::kLanes;
-    alignas(64) float x[L], y[L], z[L], f[L];
+    alignas(64) float x[L] = {}, y[L] = {}, z[L] = {}, f[L];
     for (int i = 0; i < n; ++i) x[i] = q[i].x, y[i] = q[i].y, z[i] = 0.f;
     batch.eval(x, y, z, n, f);
     const float size = scene.view.size;
     const float pixel = size / scene.render.height;
     for (int i = 0; i < n; ++i) {
       float d = f[i];
+      if (record_aov) {
+        aov[i] = {0.f, d, 1, d < 0.f ? Termination::Hit : Termination::MaxDistance, {0, 0, 0}, 0};
+        if (record_material) {
+          MaterialSample m;
+          point.eval_material(vec3{x[i], y[i], z[i]}, &m);
+          aov[i].material = index(m.id);
+        }
+      }
       if (scene.render.style == Style2D::Sign) {
         colour[i] = d < 0.f ? vec3{0, 0, 0} : vec3{1, 1, 1};
         continue;
@@ -501,7 +547,7 @@ struct Worker {
     stats.primary_steps += n;
   }
 
-  void tile(int tx, int ty, Image8& img) {
+  void tile(int tx, int ty, Image8& img, AovImages* out) {
     const RenderSettings& s = scene.render;
     const int side = static_cast<int>(std::lround(std::sqrt(s.samples)));
     const int x0 = tx * kTile, y0 = ty * kTile;
@@ -512,12 +558,18 @@ struct Worker {
     vec3 dir[L], col[L];
     vec2 q[L];
     int owner[L];
+    bool centre[L];
     int n = 0;
+    record_aov = out != nullptr;
+    record_material = out != nullptr && out->has(Aov::Material);
     auto flush = [&] {
       if (n == 0) return;
       if (scene.dim == 2) shade_plane(n, q, col);
       else shade_packet(n, dir, col);
       for (int i = 0; i < n; ++i) sum[owner[i]] = sum[owner[i]] + col[i];
+      if (out)
+        for (int i = 0; i < n; ++i)
+          if (centre[i]) store_aov(*out, x0 + owner[i] % kTile, y0 + owner[i] / kTile, aov[i]);
       n = 0;
     };
     const float aspect = static_cast<float>(s.width) / s.height;
@@ -533,6 +585,7 @@ struct Worker {
               dir[n] = cam.direction(px, py);
             }
             owner[n] = (y - y0) * kTile + (x - x0);
+            centre[n] = sx == side / 2 && sy == side / 2;
             if (++n == L) flush();
           }
     flush();
@@ -540,6 +593,10 @@ struct Worker {
     for (int y = y0; y < y1; ++y)
       for (int x = x0; x < x1; ++x) {
         vec3 c = sum[(y - y0) * kTile + (x - x0)] * inv;
+        if (out && out->has(Aov::Color)) {
+          float* dst = &out->color[(static_cast<size_t>(y) * s.width + x) * 3];
+          dst[0] = c.x, dst[1] = c.y, dst[2] = c.z;
+        }
         uint8_t* px = &img.rgb[(static_cast<size_t>(y) * s.width + x) * 3];
         px[0] = encode_channel(c.x, s.gamma);
         px[1] = encode_channel(c.y, s.gamma);
@@ -552,7 +609,9 @@ struct Worker {
 
 RenderResult render(const Scene& scene, const RenderOptions& opts) {
   MarchingField m = prepare_marching(scene);
-  return render_tape(scene, m.tape, m.relaxation, opts);
+  Scene budgeted = scene;
+  budgeted.render.max_steps = m.max_steps;
+  return render_tape(budgeted, m.tape, m.relaxation, opts);
 }
 
 RenderResult render_tape(const Scene& original, const Tape& tape, float relaxation, const RenderOptions& opts) {
@@ -586,6 +645,21 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   result.image.width = s.width;
   result.image.height = s.height;
   result.image.rgb.assign(static_cast<size_t>(s.width) * s.height * 3, 0);
+  AovImages* aov = nullptr;
+  if (opts.aovs != 0) {
+    aov = &result.aov;
+    aov->width = s.width;
+    aov->height = s.height;
+    aov->layers = opts.aovs & ((1u << kAovCount) - 1);
+    const size_t px = static_cast<size_t>(s.width) * s.height;
+    if (aov->has(Aov::Depth)) aov->depth.assign(px, 0.f);
+    if (aov->has(Aov::Normal)) aov->normal.assign(3 * px, 0.f);
+    if (aov->has(Aov::Steps)) aov->steps.assign(px, 0.f);
+    if (aov->has(Aov::Reason)) aov->reason.assign(px, 0.f);
+    if (aov->has(Aov::Material)) aov->material.assign(px, 0.f);
+    if (aov->has(Aov::F)) aov->f.assign(px, 0.f);
+    if (aov->has(Aov::Color)) aov->color.assign(3 * px, 0.f);
+  }
   const int tiles_x = (s.width + kTile - 1) / kTile, tiles_y = (s.height + kTile - 1) / kTile;
   const int tiles = tiles_x * tiles_y;
   int threads = opts.threads > 0 ? opts.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -596,7 +670,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   auto work = [&](int id) {
     Worker& w = *workers[id];
     for (int t; (t = next.fetch_add(1)) < tiles;) {
-      w.tile(t % tiles_x, t / tiles_x, result.image);
+      w.tile(t % tiles_x, t / tiles_x, result.image, aov);
       int d = done.fetch_add(1) + 1;
       if (id == 0 && opts.progress) opts.progress(static_cast<double>(d) / tiles);
     }

@@ -8,7 +8,9 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sdfray/eval/batch.hpp"
@@ -67,14 +69,41 @@ struct RenderStats {
   int threads = 1;
 };
 
+// Arbitrary output variables: per-pixel values beside the image, for diagnosis. Each is a point
+// sample of the pixel's central sub-sample (the centre itself for odd sample grids).
+enum class Aov : uint8_t { Depth, Normal, Steps, Reason, Material, F, Color };
+constexpr int kAovCount = 7;
+constexpr unsigned aov_bit(Aov a) { return 1u << static_cast<unsigned>(a); }
+// The name used by `--aov` and as the EXR layer ("depth", "normal", ...); "color" is the linear
+// beauty image.
+const char* aov_name(Aov a);
+std::optional<Aov> aov_from_name(std::string_view name);
+
+struct AovImages {
+  int width = 0, height = 0;
+  unsigned layers = 0;  // aov_bit()s present
+  // Per pixel, row-major, top row first; normal and color hold three floats per pixel.
+  std::vector<float> depth;     // distance along the ray where marching stopped (3D)
+  std::vector<float> normal;    // unit surface normal at hits, (0, 0, 0) elsewhere (3D)
+  std::vector<float> steps;     // field evaluations of the primary ray (3D)
+  std::vector<float> reason;    // Termination: 0 hit, 1 max distance, 2 max steps (3D)
+  std::vector<float> material;  // material id (Scene::materials; 1: the default) at hits (3D) or at
+                                // the point (2D); 0 where nothing was hit
+  std::vector<float> f;         // the field at the last point evaluated
+  std::vector<float> color;     // linear RGB before encoding
+  bool has(Aov a) const { return (layers & aov_bit(a)) != 0; }
+};
+
 struct RenderOptions {
   int threads = 0;  // 0: all cores
   std::function<void(double)> progress;  // called with the done fraction, from one thread
+  unsigned aovs = 0;  // aov_bit()s to record
 };
 
 struct RenderResult {
   Image8 image;
   RenderStats stats;
+  AovImages aov;      // the layers asked for in RenderOptions::aovs
   std::string error;  // e.g. an unreadable texture; image is empty then
 };
 
