@@ -45,6 +45,11 @@ add_library(sdfray_core STATIC
   src/sdfray/render/aov_output.cpp
 )
 add_library(sdfray::core ALIAS sdfray_core)
+# The batch evaluator's lane loops are written in blocks of 16 floats: let them use whole
+# 512-bit registers where the CPU has them (the flag only states a preference).
+if(SDFRAY_NATIVE AND SDFRAY_HAS_MARCH_NATIVE)
+  set_source_files_properties(src/sdfray/eval/batch.cpp PROPERTIES COMPILE_OPTIONS -mprefer-vector-width=512)
+endif()
 target_include_directories(sdfray_core PUBLIC src)
 target_link_libraries(sdfray_core PUBLIC sdfray_warnings sdfray_deps)
 target_compile_definitions(sdfray_core PUBLIC SDFRAY_VERSION="${PROJECT_VERSION}"

@@ -7,12 +7,17 @@
 #include <vector>
 #include <string>
 
+#include <algorithm>
+#include <random>
+
+#include "sdfray/eval/batch.hpp"
 #include "sdfray/eval/point.hpp"
 #include "sdfray/ir/builder.hpp"
 #include "sdfray/ir/tape.hpp"
 #include "sdfray/lang/evaluate.hpp"
 #include "sdfray/scene/scene.hpp"
 #include "sdfray/scene/shape.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -366,6 +371,54 @@ TEST(UnitMaterials, AConstantFieldKeepsItsMaterial) {
   MaterialSample m;
   EXPECT_EQ(pe.eval_material({0, 0, 0}, &m), 1.f);
   EXPECT_EQ(m.id, 2);
+}
+
+}  // namespace
+}  // namespace sdfray
+
+namespace sdfray {
+namespace {
+
+// The batch evaluator's materials equal the point evaluator's at random points of a scene with
+// tags under unions, a smooth blend, an intersection and a subtraction.
+TEST(BatchMaterial, AgreesWithThePointEvaluator) {
+  Scene s = test::must_load(R"(
+    material a { color: [1, 0, 0] }
+    material b { color: [0, 1, 0] }
+    material c { color: [0, 0, 1] }
+    scene = plane([0, 1, 0], 0).material(a)
+          | smooth_union(sphere(0.5).material(b), box([0.4, 0.4, 0.4]).translate([0.6, 0.2, 0]).material(c), 0.3)
+          | (box([0.3, 0.3, 0.3]) - sphere(0.35)).translate([-1, 0.3, 0]).material(c)
+          | (sphere(0.4) & box([0.3, 0.5, 0.3])).translate([0, 0.3, 1]);)");
+  Tape tape = compile(s);
+  PointEvaluator pe(tape);
+  BatchEvaluator be(tape);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  int blended = 0, tagged[4] = {0, 0, 0, 0};
+  for (int round = 0; round < 40; ++round) {
+    constexpr int L = BatchEvaluator::kLanes;
+    alignas(64) float x[L], y[L], z[L], f[L];
+    MaterialSample m[L];
+    const int n = 1 + round % L;
+    for (int i = 0; i < n; ++i) x[i] = u(rng), y[i] = u(rng) * 0.5f + 0.3f, z[i] = u(rng);
+    be.eval_material(x, y, z, n, f, m);
+    for (int i = 0; i < n; ++i) {
+      MaterialSample ref;
+      const float d = pe.eval_material(vec3{x[i], y[i], z[i]}, &ref);
+      ASSERT_EQ(f[i], d);
+      ASSERT_EQ(m[i].id, ref.id) << x[i] << " " << y[i] << " " << z[i];
+      ASSERT_EQ(m[i].other, ref.other);
+      ASSERT_EQ(m[i].weight, ref.weight);
+      blended += ref.weight > 0.f;
+      tagged[std::clamp(ref.id, 0, 3)]++;
+    }
+  }
+  // The points reach every branch: blends, each tag and the untagged intersection.
+  EXPECT_GT(blended, 5);
+  EXPECT_GT(tagged[0], 5);
+  EXPECT_GT(tagged[2], 5);
+  EXPECT_GT(tagged[3], 5);
 }
 
 }  // namespace

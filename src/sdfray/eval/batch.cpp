@@ -22,26 +22,54 @@ BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
       program_.push_back(static_cast<uint32_t>(i));
     }
   }
+  // The material program: tags, and every instruction with an argument that can carry one.
+  material_slot_.assign(tape.code.size(), -1);
+  for (size_t i = 0; i < tape.code.size(); ++i) {
+    const Instr& in = tape.code[i];
+    const OpInfo& info = op_info(in.op);
+    bool reached = info.material == MaterialRule::Tag;
+    if (info.arity >= 1 && material_slot_[in.a] >= 0) reached = true;
+    if (info.arity >= 2 && material_slot_[in.b] >= 0) reached = true;
+    if (info.arity >= 3 && material_slot_[in.c] >= 0) reached = true;
+    if (!reached) continue;
+    material_slot_[i] = static_cast<int32_t>(material_program_.size());
+    material_program_.push_back(static_cast<uint32_t>(i));
+  }
+  mats_.resize(material_program_.size() * kLanes);
 }
 
 namespace {
-constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-}
 
-void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, const float* __restrict z,
-                          int n, float* __restrict out) {
-  const Instr* code = tape_->code.data();
-  float* base = slots_.get();
-  for (uint32_t idx : program_) {
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr int kBlock = 16;  // lanes per SIMD block: one AVX-512 register of floats
+
+// Runs instructions `prog[0..count)` of `code` over `blocks` blocks of 16 lanes, each
+// instruction's lanes in `base + index * kLanes`. The lanes past the caller's count hold copies
+// of lane 0, so every loop has a fixed trip count and no remainder. `FillConsts`: constants
+// are in the program and are broadcast (a tape seen for the first time); otherwise they were
+// filled once.
+template <bool FillConsts>
+void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count, float* base, const float* x,
+                const float* y, const float* z, int blocks) {
+  constexpr int L = BatchEvaluator::kLanes;
+  const int n = blocks * kBlock;
+  for (size_t pi = 0; pi < count; ++pi) {
+    const uint32_t idx = prog[pi];
     const Instr& in = code[idx];
-    float* __restrict o = base + size_t(idx) * kLanes;
-    const float* __restrict a = base + size_t(in.a) * kLanes;
-    const float* __restrict b = base + size_t(in.b) * kLanes;
-    const float* __restrict c = base + size_t(in.c) * kLanes;
-#define SDFRAY_LANES(expr) \
-  for (int i = 0; i < n; ++i) o[i] = (expr);
+    float* __restrict o = base + size_t(idx) * L;
+    const float* __restrict a = base + size_t(in.a) * L;
+    const float* __restrict b = base + size_t(in.b) * L;
+    const float* __restrict c = base + size_t(in.c) * L;
+#define SDFRAY_LANES(expr)                        \
+  for (int blk = 0; blk < n; blk += kBlock)       \
+    for (int i = blk; i < blk + kBlock; ++i) o[i] = (expr);
     switch (in.op) {
-      case Op::Const: break;
+      case Op::Const:
+        if constexpr (FillConsts) {
+          const float v = in.imm;
+          SDFRAY_LANES(v)
+        }
+        break;
       case Op::VarX: SDFRAY_LANES(x[i]) break;
       case Op::VarY: SDFRAY_LANES(y[i]) break;
       case Op::VarZ: SDFRAY_LANES(z[i]) break;
@@ -60,12 +88,12 @@ void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, 
         for (int i = 0; i < n; ++i)
           if (!(std::fabs(a[i]) <= kTrigReduceLimit)) o[i] = std::cos(a[i]);
         break;
-      case Op::Tan: SDFRAY_LANES(std::tan(a[i])) break;
-      case Op::Asin: SDFRAY_LANES(std::asin(a[i])) break;
-      case Op::Acos: SDFRAY_LANES(std::acos(a[i])) break;
-      case Op::Atan: SDFRAY_LANES(std::atan(a[i])) break;
-      case Op::Exp: SDFRAY_LANES(std::exp(a[i])) break;
-      case Op::Ln: SDFRAY_LANES(std::log(a[i])) break;
+      case Op::Tan: for (int i = 0; i < n; ++i) o[i] = std::tan(a[i]); break;
+      case Op::Asin: for (int i = 0; i < n; ++i) o[i] = std::asin(a[i]); break;
+      case Op::Acos: for (int i = 0; i < n; ++i) o[i] = std::acos(a[i]); break;
+      case Op::Atan: for (int i = 0; i < n; ++i) o[i] = std::atan(a[i]); break;
+      case Op::Exp: for (int i = 0; i < n; ++i) o[i] = std::exp(a[i]); break;
+      case Op::Ln: for (int i = 0; i < n; ++i) o[i] = std::log(a[i]); break;
       case Op::Floor: SDFRAY_LANES(std::floor(a[i])) break;
       case Op::Fract: SDFRAY_LANES(a[i] - std::floor(a[i])) break;
       case Op::Sign: SDFRAY_LANES(a[i] > 0.f ? 1.f : (a[i] < 0.f ? -1.f : a[i])) break;
@@ -77,23 +105,122 @@ void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, 
         SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] < a[i] ? b[i] : a[i])) break;
       case Op::Max:
         SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] > a[i] ? b[i] : a[i])) break;
-      case Op::Pow: SDFRAY_LANES(std::pow(a[i], b[i])) break;
-      case Op::Atan2: SDFRAY_LANES(std::atan2(a[i], b[i])) break;
+      case Op::Pow: for (int i = 0; i < n; ++i) o[i] = std::pow(a[i], b[i]); break;
+      case Op::Atan2: for (int i = 0; i < n; ++i) o[i] = std::atan2(a[i], b[i]); break;
       case Op::Mod: SDFRAY_LANES(a[i] - b[i] * std::floor(a[i] / b[i])) break;
       case Op::Less: SDFRAY_LANES(a[i] < b[i] ? 1.f : 0.f) break;
       case Op::LessEqual: SDFRAY_LANES(a[i] <= b[i] ? 1.f : 0.f) break;
       case Op::Equal: SDFRAY_LANES(a[i] == b[i] ? 1.f : 0.f) break;
       case Op::Select: SDFRAY_LANES(a[i] != 0.f ? b[i] : c[i]) break;
-      case Op::SmoothMin:
-        for (int i = 0; i < n; ++i) o[i] = smooth_min(a[i], b[i], c[i]);
-        break;
+      case Op::SmoothMin: SDFRAY_LANES(smooth_min(a[i], b[i], c[i])) break;
       case Op::Material: SDFRAY_LANES(a[i]) break;
       case Op::MulAdd: SDFRAY_LANES(std::fma(a[i], b[i], c[i])) break;
     }
 #undef SDFRAY_LANES
   }
+}
+
+// Copies the n points into padded buffers: lanes n.. up to the next block hold lane 0.
+int pad_inputs(const float* x, const float* y, const float* z, int n, float* px, float* py, float* pz) {
+  const int blocks = (n + kBlock - 1) / kBlock;
+  for (int i = 0; i < n; ++i) px[i] = x[i], py[i] = y[i], pz[i] = z[i];
+  for (int i = n; i < blocks * kBlock; ++i) px[i] = x[0], py[i] = y[0], pz[i] = z[0];
+  return blocks;
+}
+
+}  // namespace
+
+void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, const float* __restrict z,
+                          int n, float* __restrict out) {
+  if (n <= 0) return;
+  alignas(64) float px[kLanes], py[kLanes], pz[kLanes];
+  const int blocks = pad_inputs(x, y, z, n, px, py, pz);
+  float* base = slots_.get();
+  run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
   for (int i = 0; i < n; ++i) out[i] = r[i];
+}
+
+void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
+  if (n <= 0) return;
+  constexpr int L = BatchEvaluator::kLanes;
+  alignas(64) float px[L], py[L], pz[L];
+  const int blocks = pad_inputs(x, y, z, n, px, py, pz);
+  const size_t need = tape.code.size() * L;
+  if (capacity_ < need) {
+    slots_.reset(static_cast<float*>(std::aligned_alloc(64, need * sizeof(float))));
+    capacity_ = need;
+  }
+  if (identity_.size() < tape.code.size()) {
+    const size_t old = identity_.size();
+    identity_.resize(tape.code.size());
+    for (size_t i = old; i < identity_.size(); ++i) identity_[i] = static_cast<uint32_t>(i);
+  }
+  float* base = slots_.get();
+  run_blocks<true>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
+  const float* r = base + size_t(tape.code.size() - 1) * L;
+  for (int i = 0; i < n; ++i) out[i] = r[i];
+}
+
+void BatchEvaluator::eval_material(const float* x, const float* y, const float* z, int n, float* out,
+                                   MaterialSample* mats) {
+  eval(x, y, z, n, out);
+  const Instr* code = tape_->code.data();
+  const float* base = slots_.get();
+  static const MaterialSample kNone{};
+  // The material rows of an argument (or a row of "none" for arguments that carry none).
+  auto row = [&](uint32_t arg) -> const MaterialSample* {
+    const int32_t r = material_slot_[arg];
+    return r < 0 ? nullptr : &mats_[size_t(r) * kLanes];
+  };
+  for (uint32_t idx : material_program_) {
+    const Instr& in = code[idx];
+    const OpInfo& info = op_info(in.op);
+    MaterialSample* m = &mats_[size_t(material_slot_[idx]) * kLanes];
+    const MaterialSample* ma = info.arity >= 1 ? row(in.a) : nullptr;
+    const MaterialSample* mb = info.arity >= 2 ? row(in.b) : nullptr;
+    const MaterialSample* mc = info.arity >= 3 ? row(in.c) : nullptr;
+    auto at = [&](const MaterialSample* r, int i) -> const MaterialSample& { return r ? r[i] : kNone; };
+    const float* va = base + size_t(in.a) * kLanes;
+    const float* vb = base + size_t(in.b) * kLanes;
+    const float* vc = base + size_t(in.c) * kLanes;
+    switch (info.material) {
+      case MaterialRule::Tag:
+        for (int i = 0; i < n; ++i) m[i] = MaterialSample{static_cast<int>(in.imm), 0, 0.f};
+        break;
+      case MaterialRule::Pick:
+        for (int i = 0; i < n; ++i)
+          m[i] = (in.op == Op::Min ? vb[i] < va[i] : vb[i] > va[i]) ? at(mb, i) : at(ma, i);
+        break;
+      case MaterialRule::Choose:
+        for (int i = 0; i < n; ++i) m[i] = va[i] != 0.f ? at(mb, i) : at(mc, i);
+        break;
+      case MaterialRule::Blend:
+        for (int i = 0; i < n; ++i) {
+          const float a = va[i], b = vb[i], k = vc[i];
+          const bool a_wins = !(b < a);
+          m[i] = a_wins ? at(ma, i) : at(mb, i);
+          const MaterialSample& loser = a_wins ? at(mb, i) : at(ma, i);
+          const float h = k > 0.f ? max(k - abs(a - b), 0.f) / k : 0.f;
+          if (h > 0.f && loser.id != m[i].id) {
+            m[i].other = loser.id;
+            m[i].weight = 0.5f * h;
+          }
+        }
+        break;
+      case MaterialRule::First:
+        for (int i = 0; i < n; ++i) {
+          if (at(ma, i).id) m[i] = at(ma, i);
+          else if (at(mb, i).id) m[i] = at(mb, i);
+          else if (at(mc, i).id) m[i] = at(mc, i);
+          else m[i] = kNone;
+        }
+        break;
+    }
+  }
+  const uint32_t last = tape_->output();
+  const MaterialSample* r = row(last);
+  for (int i = 0; i < n; ++i) mats[i] = r ? r[i] : kNone;
 }
 
 }  // namespace sdfray

@@ -5,9 +5,11 @@
 // arithmetic ops (same float operations in the same order).
 #pragma once
 
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
+#include "sdfray/eval/point.hpp"
 #include "sdfray/ir/tape.hpp"
 
 namespace sdfray {
@@ -18,6 +20,10 @@ class BatchEvaluator {
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
   void eval(const float* x, const float* y, const float* z, int n, float* out);
+  // The same, with the material at each point in mats[i]: equal to
+  // PointEvaluator::eval_material's. Only the instructions a material can reach are followed
+  // (the tags and the choices above them), so this costs little more than eval.
+  void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* mats);
 
  private:
   const Tape* tape_;
@@ -26,6 +32,25 @@ class BatchEvaluator {
   };
   std::unique_ptr<float[], Free> slots_;  // tape size x kLanes, 64-byte aligned
   std::vector<uint32_t> program_;         // indices of the non-constant instructions
+  std::vector<uint32_t> material_program_;  // instructions whose material can be set
+  std::vector<int32_t> material_slot_;      // per instruction: its row in mats_, or -1 (none)
+  std::vector<MaterialSample> mats_;        // material rows x kLanes
+};
+
+// Runs any tape over up to kLanes points, with one workspace that grows to the longest tape
+// seen: for the many short tapes of a pruned field (eval/spatial.hpp), where one
+// BatchEvaluator per tape would cost a workspace each. The same arithmetic as BatchEvaluator.
+class TapeRunner {
+ public:
+  void eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out);
+
+ private:
+  struct Free {
+    void operator()(float* p) const { std::free(p); }
+  };
+  std::unique_ptr<float[], Free> slots_;
+  size_t capacity_ = 0;
+  std::vector<uint32_t> identity_;  // 0, 1, 2, ...: every instruction, in order
 };
 
 }  // namespace sdfray

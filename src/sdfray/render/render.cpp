@@ -364,7 +364,13 @@ struct Worker {
     if (nh == 0) return;
     normals(nh, hits, p, hit, nrm);
     MaterialSample mat[L];
-    for (int k = 0; k < nh; ++k) point.eval_material(p[hits[k]], &mat[hits[k]]);
+    {
+      alignas(64) float hx[L], hy[L], hz[L], hf[L];
+      MaterialSample hm[L];
+      for (int k = 0; k < nh; ++k) hx[k] = p[hits[k]].x, hy[k] = p[hits[k]].y, hz[k] = p[hits[k]].z;
+      batch.eval_material(hx, hy, hz, nh, hf, hm);
+      for (int k = 0; k < nh; ++k) mat[hits[k]] = hm[k];
+    }
     if (record_aov)
       for (int k = 0; k < nh; ++k) aov[hits[k]].n = nrm[hits[k]], aov[hits[k]].material = index(mat[hits[k]].id);
     // Light by light: the diffuse term, then a shadow packet for the points it reaches.
