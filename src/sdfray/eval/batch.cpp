@@ -79,7 +79,7 @@ void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, 
         SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] > a[i] ? b[i] : a[i])) break;
       case Op::Pow: SDFRAY_LANES(std::pow(a[i], b[i])) break;
       case Op::Atan2: SDFRAY_LANES(std::atan2(a[i], b[i])) break;
-      case Op::Mod: SDFRAY_LANES(a[i] - b[i] * std::floor(a[i] / b[i])) break;
+      case Op::Mod: SDFRAY_LANES(std::fma(-b[i], std::floor(a[i] / b[i]), a[i])) break;
       case Op::Less: SDFRAY_LANES(a[i] < b[i] ? 1.f : 0.f) break;
       case Op::LessEqual: SDFRAY_LANES(a[i] <= b[i] ? 1.f : 0.f) break;
       case Op::Equal: SDFRAY_LANES(a[i] == b[i] ? 1.f : 0.f) break;

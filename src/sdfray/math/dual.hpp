@@ -43,7 +43,8 @@ SDFRAY_HD inline Dual max(Dual a, Dual b) {
   if (b.v != b.v) return b;
   return b.v > a.v ? b : a;
 }
-SDFRAY_HD inline Dual abs(Dual a) { return a.v < 0.f ? -a : a; }
+// The value is fabs's (abs(-0) is +0, as in the point evaluator); the slope follows the sign.
+SDFRAY_HD inline Dual abs(Dual a) { return {std::fabs(a.v), a.v < 0.f ? -a.d : a.d}; }
 SDFRAY_HD inline Dual sqrt(Dual a) {
   float s = std::sqrt(a.v);
   // The derivative at 0 is infinite; report 0 there (a medial point), not NaN.
@@ -79,7 +80,7 @@ SDFRAY_HD inline Dual floor(Dual a) { return Dual(std::floor(a.v)); }
 SDFRAY_HD inline Dual fract(Dual a) { return {a.v - std::floor(a.v), a.d}; }
 SDFRAY_HD inline Dual mod(Dual a, Dual b) {
   float q = std::floor(a.v / b.v);
-  return {a.v - b.v * q, a.d - b.d * q};
+  return {std::fma(-b.v, q, a.v), a.d - b.d * q};
 }
 SDFRAY_HD inline Dual sign(Dual a) { return Dual(sdfray::sign(a.v)); }
 SDFRAY_HD inline Dual clamp(Dual x, Dual lo, Dual hi) { return min(max(x, lo), hi); }
@@ -91,7 +92,9 @@ SDFRAY_HD inline Dual select(Dual c, Dual a, Dual b) { return c.v != 0.f ? a : b
 SDFRAY_HD inline Dual smooth_min(Dual a, Dual b, Dual k) {
   if (!(k.v > 0.f)) return min(a, b);
   Dual h = max(k - abs(a - b), Dual(0.f)) / k;
-  return min(a, b) - h * h * k * Dual(0.25f);
+  Dual m = min(a, b), s = h * h * k * Dual(0.25f);
+  // The value fused as in the float smooth_min.
+  return {std::fma(-(h.v * h.v * k.v), 0.25f, m.v), m.d - s.d};
 }
 
 }  // namespace sdfray

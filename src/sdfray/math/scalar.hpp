@@ -79,7 +79,9 @@ SDFRAY_HD inline float log(float a) { return std::log(a); }
 SDFRAY_HD inline float pow(float a, float b) { return std::pow(a, b); }
 SDFRAY_HD inline float floor(float a) { return std::floor(a); }
 SDFRAY_HD inline float fract(float a) { return a - std::floor(a); }
-SDFRAY_HD inline float mod(float a, float b) { return a - b * std::floor(a / b); }
+// mod and smooth_min fuse their last multiply-add explicitly, so that every evaluator and every
+// build (with or without FMA contraction) rounds them alike.
+SDFRAY_HD inline float mod(float a, float b) { return std::fma(-b, std::floor(a / b), a); }
 SDFRAY_HD inline float sign(float a) { return a > 0.f ? 1.f : (a < 0.f ? -1.f : a); }
 // a * b + c with one rounding: dot products and lengths are computed with it.
 SDFRAY_HD inline float fma(float a, float b, float c) { return std::fma(a, b, c); }
@@ -97,7 +99,7 @@ SDFRAY_HD inline float select(float c, float a, float b) { return c != 0.f ? a :
 SDFRAY_HD inline float smooth_min(float a, float b, float k) {
   if (!(k > 0.f)) return min(a, b);
   float h = max(k - abs(a - b), 0.f) / k;
-  return min(a, b) - h * h * k * 0.25f;
+  return std::fma(-(h * h * k), 0.25f, min(a, b));
 }
 
 }  // namespace sdfray
