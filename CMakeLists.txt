@@ -21,8 +21,10 @@ add_library(sdfray_core STATIC
   src/sdfray/ir/opcodes.cpp
   src/sdfray/ir/tape.cpp
   src/sdfray/ir/builder.cpp
+  src/sdfray/ir/simplify.cpp
   src/sdfray/eval/point.cpp
   src/sdfray/eval/gradient.cpp
+  src/sdfray/eval/interval.cpp
   src/sdfray/shapes/registry.cpp
   src/sdfray/shapes/catalog_3d.cpp
   src/sdfray/shapes/catalog_2d.cpp

@@ -1,0 +1,373 @@
+#include "sdfray/eval/interval.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sdfray/math/scalar.hpp"
+
+namespace sdfray {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr double kPiD = 3.14159265358979323846;
+// The widest value sin and cos can return: the polynomials are within 2 ulp of the true value.
+constexpr float kTrigBound = 1.000001f;
+// Absolute slack on the exact sin and cos ranges (the polynomials' error, 2 ulp of 1 at most).
+constexpr double kTrigSlack = 1e-6;
+
+float down(float x, int n = 1) {
+  for (int i = 0; i < n; ++i) x = std::nextafter(x, -kInf);
+  return x;
+}
+float up(float x, int n = 1) {
+  for (int i = 0; i < n; ++i) x = std::nextafter(x, kInf);
+  return x;
+}
+// The float at or below (above) a double.
+float float_down(double d) {
+  float f = static_cast<float>(d);
+  return static_cast<double>(f) > d ? down(f) : f;
+}
+float float_up(double d) {
+  float f = static_cast<float>(d);
+  return static_cast<double>(f) < d ? up(f) : f;
+}
+bool has_inf(const Interval& a) { return a.lo == -kInf || a.hi == kInf; }
+bool has_zero(const Interval& a) { return a.lo <= 0.f && a.hi >= 0.f; }
+
+// The safety net after every op: a bound that came out NaN becomes infinite and flags NaN.
+Interval fix(Interval r) {
+  if (r.lo != r.lo) r.lo = -kInf, r.maybe_nan = true;
+  if (r.hi != r.hi) r.hi = kInf, r.maybe_nan = true;
+  return r;
+}
+Interval hull(const Interval& a, const Interval& b) {
+  return {std::min(a.lo, b.lo), std::max(a.hi, b.hi), a.maybe_nan || b.maybe_nan};
+}
+
+// A function of the C library that is increasing: its values at the ends, widened by 2 ulp
+// each way (its error is below 1 ulp, so a neighbour inside the interval cannot be lower).
+template <class F>
+Interval increasing(F f, float lo, float hi, bool nan) {
+  return fix({down(f(lo), 2), up(f(hi), 2), nan});
+}
+
+// min and max of f over the four corners, or nothing (NaN at a corner: the caller falls back).
+template <class F>
+bool corners(F f, const Interval& a, const Interval& b, float* lo, float* hi) {
+  const float v[4] = {f(a.lo, b.lo), f(a.lo, b.hi), f(a.hi, b.lo), f(a.hi, b.hi)};
+  *lo = v[0];
+  *hi = v[0];
+  for (float x : v) {
+    if (x != x) return false;
+    *lo = std::min(*lo, x);
+    *hi = std::max(*hi, x);
+  }
+  return true;
+}
+
+Interval add_iv(const Interval& a, const Interval& b) {
+  const bool nan = (a.lo == -kInf && b.hi == kInf) || (a.hi == kInf && b.lo == -kInf);
+  return fix({a.lo + b.lo, a.hi + b.hi, a.maybe_nan || b.maybe_nan || nan});
+}
+Interval sub_iv(const Interval& a, const Interval& b) {
+  const bool nan = (a.hi == kInf && b.hi == kInf) || (a.lo == -kInf && b.lo == -kInf);
+  return fix({a.lo - b.hi, a.hi - b.lo, a.maybe_nan || b.maybe_nan || nan});
+}
+// Products of correctly rounded ops are monotone in each argument: the corners bound them.
+Interval mul_iv(const Interval& a, const Interval& b) {
+  const bool nan = a.maybe_nan || b.maybe_nan || (has_inf(a) && has_zero(b)) ||
+                   (has_inf(b) && has_zero(a));
+  float lo, hi;
+  if (!corners([](float x, float y) { return x * y; }, a, b, &lo, &hi))
+    return Interval::everything();
+  return fix({lo, hi, nan});
+}
+Interval div_iv(const Interval& a, const Interval& b) {
+  const bool nan_in = a.maybe_nan || b.maybe_nan;
+  if (has_zero(b))
+    return {-kInf, kInf, nan_in || has_zero(a) || (has_inf(a) && has_inf(b))};
+  float lo, hi;
+  if (!corners([](float x, float y) { return x / y; }, a, b, &lo, &hi))
+    return Interval::everything();
+  return fix({lo, hi, nan_in || (has_inf(a) && has_inf(b))});
+}
+Interval min_iv(const Interval& a, const Interval& b) {
+  return {std::min(a.lo, b.lo), std::min(a.hi, b.hi), a.maybe_nan || b.maybe_nan};
+}
+Interval max_iv(const Interval& a, const Interval& b) {
+  return {std::max(a.lo, b.lo), std::max(a.hi, b.hi), a.maybe_nan || b.maybe_nan};
+}
+Interval abs_iv(const Interval& a) {
+  if (a.lo >= 0.f) return {a.lo, a.hi, a.maybe_nan};
+  if (a.hi <= 0.f) return {-a.hi, -a.lo, a.maybe_nan};
+  return {0.f, std::max(-a.lo, a.hi), a.maybe_nan};
+}
+Interval floor_iv(const Interval& a) {
+  return {std::floor(a.lo), std::floor(a.hi), a.maybe_nan};
+}
+
+// sin over [lo, hi] (finite, |x| <= kTrigReduceLimit) from the true function in double; the
+// maxima are at pi/2 + 2 pi k, the minima at -pi/2 + 2 pi k. `phase` shifts to cos.
+Interval sin_range(float lo, float hi, double phase, bool nan) {
+  const double l = static_cast<double>(lo) + phase, h = static_cast<double>(hi) + phase;
+  if (h - l >= 2.0 * kPiD) return {-kTrigBound, kTrigBound, nan};
+  auto reaches = [&](double at) {
+    const double k = std::ceil((l - at) / (2.0 * kPiD));
+    return at + 2.0 * kPiD * k <= h;
+  };
+  const double sl = std::sin(l), sh = std::sin(h);
+  const double top = reaches(kPiD / 2) ? 1.0 : std::max(sl, sh);
+  const double bottom = reaches(-kPiD / 2) ? -1.0 : std::min(sl, sh);
+  return {float_down(bottom - kTrigSlack), float_up(top + kTrigSlack), nan};
+}
+Interval trig_iv(const Interval& a, double phase) {
+  if (has_inf(a)) return {-kTrigBound, kTrigBound, true};
+  if (!(std::max(-a.lo, a.hi) <= kTrigReduceLimit)) return {-kTrigBound, kTrigBound, a.maybe_nan};
+  return sin_range(a.lo, a.hi, phase, a.maybe_nan);
+}
+
+Interval tan_iv(const Interval& a) {
+  constexpr float kTanLimit = 1e6f;
+  if (!(std::max(-a.lo, a.hi) <= kTanLimit)) return {-kInf, kInf, true};
+  const double l = a.lo, h = a.hi;
+  // The first pole at or above lo, with a margin for the double arithmetic.
+  const double k = std::ceil((l - kPiD / 2) / kPiD);
+  const double pole = kPiD / 2 + kPiD * k;
+  if (pole <= h + 1e-9 * std::max(1.0, std::fabs(h)) ||
+      pole - kPiD >= l - 1e-9 * std::max(1.0, std::fabs(l)))
+    return {-kInf, kInf, a.maybe_nan};
+  return increasing([](float x) { return std::tan(x); }, a.lo, a.hi, a.maybe_nan);
+}
+
+Interval pow_iv(const Interval& a, const Interval& b) {
+  const bool nan_in = a.maybe_nan || b.maybe_nan;
+  auto p = [](float x, float y) { return std::pow(x, y); };
+  if (b.lo == b.hi && !b.maybe_nan && std::isfinite(b.lo) && std::floor(b.lo) == b.lo) {
+    const float y = b.lo;
+    if (y == 0.f) return {1.f, 1.f, false};  // pow(x, 0) is 1 for every x, NaN included
+    const bool odd = std::fmod(std::fabs(y), 2.f) == 1.f;
+    const Interval m = abs_iv(a);
+    Interval r;
+    if (y > 0.f) {
+      r = odd ? Interval{down(p(a.lo, y), 2), up(p(a.hi, y), 2)}
+              : Interval{down(p(m.lo, y), 2), up(p(m.hi, y), 2)};
+    } else if (has_zero(a)) {
+      r = odd ? Interval{-kInf, kInf} : Interval{down(p(m.hi, y), 2), kInf};
+    } else {
+      r = odd ? Interval{down(p(a.hi, y), 2), up(p(a.lo, y), 2)}
+              : Interval{down(p(m.hi, y), 2), up(p(m.lo, y), 2)};
+    }
+    r.maybe_nan = a.maybe_nan;
+    return fix(r);
+  }
+  // pow on x > 0 is monotone in each argument: the corners bound it.
+  float lo, hi;
+  if (a.lo > 0.f) {
+    if (!corners(p, a, b, &lo, &hi)) return Interval::everything();
+    return fix({down(lo, 2), up(hi, 2), nan_in});
+  }
+  // Negative or zero bases: |pow(x, y)| = pow(|x|, y) where it is a number.
+  if (!corners(p, abs_iv(a), b, &lo, &hi)) return Interval::everything();
+  hi = up(hi, 2);
+  return fix({-hi, hi, nan_in || a.lo < 0.f});
+}
+
+Interval atan2_iv(const Interval& y, const Interval& x) {
+  const bool nan = y.maybe_nan || x.maybe_nan;
+  const float pi_up = up(kPi);  // kPi is above pi already; atan2 returns at most kPi
+  float lo, hi;
+  if ((x.lo > 0.f || y.lo > 0.f || y.hi < 0.f) &&
+      corners([](float a, float b) { return std::atan2(a, b); }, y, x, &lo, &hi))
+    return fix({std::max(down(lo, 2), -pi_up), std::min(up(hi, 2), pi_up), nan});
+  return {-pi_up, pi_up, nan};
+}
+
+// mod(a, b) = a - b * floor(a / b), with the product widened by one ulp: the compiler may fuse
+// the multiply and the subtraction into one rounding.
+Interval mod_iv(const Interval& a, const Interval& b) {
+  Interval prod = mul_iv(b, floor_iv(div_iv(a, b)));
+  prod.lo = down(prod.lo);
+  prod.hi = up(prod.hi);
+  return sub_iv(a, prod);
+}
+
+// fract(x) = x - floor(x) lies in [0, 1] (1 itself for tiny negative x).
+Interval fract_iv(const Interval& a) {
+  if (has_inf(a)) return {0.f, 1.f, true};
+  const float fl = std::floor(a.lo);
+  if (fl == std::floor(a.hi)) return fix({a.lo - fl, a.hi - fl, a.maybe_nan});
+  return {0.f, 1.f, a.maybe_nan};
+}
+
+// The fused multiply-add rounds once: its value is monotone in the exact a * b + c, whose
+// extremes over the box are at the corners of a and b with c at its ends.
+Interval fma_iv(const Interval& a, const Interval& b, const Interval& c) {
+  const bool nan = a.maybe_nan || b.maybe_nan || c.maybe_nan ||
+                   ((has_inf(a) || has_inf(b)) && (has_zero(a) || has_zero(b) || has_inf(c)));
+  float lo0, hi0, lo1, hi1;
+  if (!corners([&](float x, float y) { return std::fma(x, y, c.lo); }, a, b, &lo0, &hi0) ||
+      !corners([&](float x, float y) { return std::fma(x, y, c.hi); }, a, b, &lo1, &hi1))
+    return Interval::everything();
+  return fix({lo0, hi1, nan});
+}
+
+Interval compare_iv(bool always, bool never, bool nan) {
+  // A NaN argument makes every comparison false.
+  if (always && !nan) return {1.f, 1.f, false};
+  if (never) return {0.f, 0.f, false};
+  return {0.f, 1.f, false};
+}
+
+// The exact smooth minimum, in double, at a corner (k > 0).
+double smooth_exact(double a, double b, double k) {
+  const double h = std::max(k - std::fabs(a - b), 0.0) / k;
+  return std::min(a, b) - h * h * k * 0.25;
+}
+
+// smooth_min(a, b, k) is min(a, b) for k <= 0 (or NaN) and min(a, b) - h^2 k / 4 with
+// h = max(k - |a - b|, 0) / k otherwise. For k > 0 it is increasing in a and b and decreasing
+// in k, and 0 <= h^2 k / 4 <= k / 4 holds in floats as well.
+Interval smooth_min_iv(const Interval& a, const Interval& b, const Interval& k) {
+  const Interval m = min_iv(a, b);
+  const bool sharp = k.maybe_nan || k.lo <= 0.f;
+  if (!(k.hi > 0.f)) return m;
+  // The float bounds: min(a, b) - k / 4 <= value <= min(a, b).
+  float lo = down(m.lo - k.hi * 0.25f), hi = m.hi;
+  const bool finite = std::isfinite(a.lo) && std::isfinite(a.hi) && std::isfinite(b.lo) &&
+                      std::isfinite(b.hi) && std::isfinite(k.hi);
+  if (finite) {
+    // The exact corners, widened by a generous bound on the float formula's rounding error.
+    const double kl = std::max(static_cast<double>(k.lo), 0.0);
+    const double scale = std::max(std::fabs(double(m.lo)), std::fabs(double(m.hi))) + k.hi;
+    const double slack = scale * 0x1p-20 + 4.0 * std::numeric_limits<float>::denorm_min();
+    lo = std::max(lo, float_down(smooth_exact(a.lo, b.lo, k.hi) - slack));
+    if (kl > 0.0) hi = std::min(hi, float_up(smooth_exact(a.hi, b.hi, kl) + slack));
+  }
+  const bool nan = a.maybe_nan || b.maybe_nan || k.hi == kInf ||
+                   (a.hi == kInf && b.hi == kInf) || (a.lo == -kInf && b.lo == -kInf);
+  Interval r = fix({lo, hi, nan});
+  return sharp ? hull(r, m) : r;
+}
+
+}  // namespace
+
+uint8_t interval_choice(Op op, const Interval& a, const Interval& b, const Interval& c) {
+  switch (op) {
+    case Op::Min:
+      // Ties go to a (b < a ? b : a), so a.hi == b.lo still decides a.
+      if (a.maybe_nan || b.maybe_nan) return kBoth;
+      if (a.hi <= b.lo) return kFirst;
+      if (b.hi < a.lo) return kSecond;
+      return kBoth;
+    case Op::Max:
+      if (a.maybe_nan || b.maybe_nan) return kBoth;
+      if (b.hi <= a.lo) return kFirst;
+      if (b.lo > a.hi) return kSecond;
+      return kBoth;
+    case Op::SmoothMin: {
+      // One side alone only where the blend is off everywhere: |a - b| >= k in floats, so
+      // h = 0 and the value is exactly min(a, b).
+      if (a.maybe_nan || b.maybe_nan || c.maybe_nan || !(c.hi < kInf)) return kBoth;
+      if (a.hi < b.lo && (c.hi <= 0.f || b.lo - a.hi >= c.hi)) return kFirst;
+      if (b.hi < a.lo && (c.hi <= 0.f || a.lo - b.hi >= c.hi)) return kSecond;
+      return kBoth;
+    }
+    case Op::Select:
+      // A NaN condition is != 0, so it takes the first branch too.
+      if (a.lo > 0.f || a.hi < 0.f) return kFirst;
+      if (a.lo == 0.f && a.hi == 0.f && !a.maybe_nan) return kSecond;
+      return kBoth;
+    default:
+      return kBoth;
+  }
+}
+
+Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval& c, float imm,
+                     const Interval point[3]) {
+  switch (op) {
+    case Op::Const: return Interval::point(imm);
+    case Op::VarX: return point[0];
+    case Op::VarY: return point[1];
+    case Op::VarZ: return point[2];
+    case Op::Neg: return {-a.hi, -a.lo, a.maybe_nan};
+    case Op::Abs: return abs_iv(a);
+    case Op::Sqrt:
+      // Negative arguments give NaN; the rest is monotone and correctly rounded.
+      if (a.hi < 0.f) return Interval::everything();
+      return {std::sqrt(std::max(a.lo, 0.f)), std::sqrt(a.hi), a.maybe_nan || a.lo < 0.f};
+    case Op::Square: {
+      const Interval m = abs_iv(a);
+      return {m.lo * m.lo, m.hi * m.hi, a.maybe_nan};
+    }
+    case Op::Sin: return trig_iv(a, 0.0);
+    case Op::Cos: return trig_iv(a, kPiD / 2);
+    case Op::Tan: return tan_iv(a);
+    case Op::Asin:
+    case Op::Acos: {
+      if (a.hi < -1.f || a.lo > 1.f) return Interval::everything();
+      const bool nan = a.maybe_nan || a.lo < -1.f || a.hi > 1.f;
+      const float lo = std::max(a.lo, -1.f), hi = std::min(a.hi, 1.f);
+      if (op == Op::Asin) return increasing([](float x) { return std::asin(x); }, lo, hi, nan);
+      return fix({down(std::acos(hi), 2), up(std::acos(lo), 2), nan});
+    }
+    case Op::Atan: return increasing([](float x) { return std::atan(x); }, a.lo, a.hi, a.maybe_nan);
+    case Op::Exp: {
+      Interval r = increasing([](float x) { return std::exp(x); }, a.lo, a.hi, a.maybe_nan);
+      r.lo = std::max(r.lo, 0.f);
+      return r;
+    }
+    case Op::Ln:
+      if (a.hi < 0.f) return Interval::everything();
+      return increasing([](float x) { return std::log(x); }, std::max(a.lo, 0.f), a.hi,
+                        a.maybe_nan || a.lo < 0.f);
+    case Op::Floor: return floor_iv(a);
+    case Op::Fract: return fract_iv(a);
+    case Op::Sign: return {sign(a.lo), sign(a.hi), a.maybe_nan};
+    case Op::Add: return add_iv(a, b);
+    case Op::Sub: return sub_iv(a, b);
+    case Op::Mul: return mul_iv(a, b);
+    case Op::Div: return div_iv(a, b);
+    case Op::Min: return min_iv(a, b);
+    case Op::Max: return max_iv(a, b);
+    case Op::Pow: return pow_iv(a, b);
+    case Op::Atan2: return atan2_iv(a, b);
+    case Op::Mod: return mod_iv(a, b);
+    case Op::Less:
+      return compare_iv(a.hi < b.lo, a.lo >= b.hi, a.maybe_nan || b.maybe_nan);
+    case Op::LessEqual:
+      return compare_iv(a.hi <= b.lo, a.lo > b.hi, a.maybe_nan || b.maybe_nan);
+    case Op::Equal:
+      return compare_iv(a.lo == a.hi && b.lo == b.hi && a.lo == b.lo, a.hi < b.lo || b.hi < a.lo,
+                        a.maybe_nan || b.maybe_nan);
+    case Op::Select:
+      switch (interval_choice(op, a, b, c)) {
+        case kFirst: return b;
+        case kSecond: return c;
+        default: return hull(b, c);
+      }
+    case Op::SmoothMin: return smooth_min_iv(a, b, c);
+    case Op::Material: return a;
+    case Op::MulAdd: return fma_iv(a, b, c);
+  }
+  return Interval::everything();
+}
+
+Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
+  const auto& code = tape_->code;
+  const size_t n = code.size();
+  slots_.resize(n);
+  choices_.resize(n);
+  const Interval point[3] = {x, y, z};
+  Interval* v = slots_.data();
+  uint8_t* ch = choices_.data();
+  for (size_t i = 0; i < n; ++i) {
+    const Instr& in = code[i];
+    v[i] = interval_op(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+    ch[i] = interval_choice(in.op, v[in.a], v[in.b], v[in.c]);
+  }
+  return n ? v[n - 1] : Interval::everything();
+}
+
+}  // namespace sdfray

@@ -1,0 +1,67 @@
+// Interval evaluation: the tape run over boxes. For a box X x Y x Z the result encloses the
+// float value the point evaluator computes at every point of the box, rounding, contracted
+// multiply-adds and the C library's errors included. Along the way each min, max, smooth-min
+// and select records which of its arguments can matter inside the box (choices()); the tape
+// simplifier (ir/simplify.hpp) uses them to drop the rest. See docs/design.md.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "sdfray/ir/tape.hpp"
+
+namespace sdfray {
+
+// A closed interval [lo, hi] of floats, compared as numbers (so -0 and +0 are the same point).
+// maybe_nan: the value may also be NaN. lo and hi bound the values that are not NaN; when no
+// bound is known (a value that may be NaN only, or anything), they are -inf and +inf.
+struct Interval {
+  float lo = 0.f, hi = 0.f;
+  bool maybe_nan = false;
+
+  static Interval point(float v) {
+    if (v != v) return everything();
+    return {v, v, false};
+  }
+  static Interval everything() {
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    return {-inf, inf, true};
+  }
+  // v lies in the interval (a NaN v only if maybe_nan).
+  bool contains(float v) const { return v != v ? maybe_nan : (lo <= v && v <= hi); }
+};
+
+// Interval arithmetic for one opcode (c is only read by ternary ops, b by binary ones).
+Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval& c, float imm,
+                     const Interval point[3]);
+
+// What a min, max, smooth-min or select instruction needs inside a box.
+enum Choice : uint8_t {
+  kBoth = 0,   // undecided (and every instruction that is not a choice)
+  kFirst = 1,  // min/max/smooth-min: argument a alone; select: the `then` value (argument b)
+  kSecond = 2  // min/max/smooth-min: argument b alone; select: the `else` value (argument c)
+};
+
+class IntervalEvaluator {
+ public:
+  explicit IntervalEvaluator(const Tape& tape) : tape_(&tape) {}
+  // The enclosure of the field over the box x * y * z; fills choices().
+  Interval eval(Interval x, Interval y, Interval z);
+  // One Choice per instruction of the tape, from the last eval.
+  const std::vector<uint8_t>& choices() const { return choices_; }
+  // The enclosure of every instruction, from the last eval.
+  const std::vector<Interval>& values() const { return slots_; }
+
+ private:
+  const Tape* tape_;
+  std::vector<Interval> slots_;
+  std::vector<uint8_t> choices_;
+};
+
+// The choice a min/max/smooth-min/select instruction makes over argument enclosures a, b, c
+// (kBoth for every other opcode).
+uint8_t interval_choice(Op op, const Interval& a, const Interval& b, const Interval& c);
+
+}  // namespace sdfray
