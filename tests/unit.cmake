@@ -7,3 +7,9 @@ sdfray_test(sdfray_unit_tests
   ${CMAKE_SOURCE_DIR}/tests/unit_tape_test.cpp
   ${CMAKE_SOURCE_DIR}/tests/unit_vm_test.cpp
 )
+
+# Evaluator conformance over every opcode (batch, gradient and interval against the point
+# evaluator) and the tape simplifier's agreement inside its boxes.
+sdfray_test(sdfray_conformance_tests
+  ${CMAKE_SOURCE_DIR}/tests/conformance_test.cpp
+)

@@ -1,0 +1,616 @@
+// Evaluator conformance: every opcode of the table, on awkward inputs (signed zeros, multiples of
+// pi and their neighbours, huge and tiny values, denormals, NaN, infinities) and random ones,
+// through every evaluator, against the point evaluator (the reference):
+//   - the batch evaluator: the same float, bit for bit (any NaN where the reference is NaN);
+//   - the gradient evaluator's value: the same float, bit for bit;
+//   - the interval evaluator: the enclosure of [v, v] contains the reference value, and on
+//     random boxes the enclosure contains the reference at random points of the box, for single
+//     ops and for random composed tapes; a decided choice is the value of the chosen argument.
+// Then tape simplification: on random scenes and boxes, the simplified tape gives the same
+// float and the same material at random points of the box.
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "sdfray/eval/batch.hpp"
+#include "sdfray/eval/gradient.hpp"
+#include "sdfray/eval/interval.hpp"
+#include "sdfray/eval/point.hpp"
+#include "sdfray/eval/run.hpp"
+#include "sdfray/ir/builder.hpp"
+#include "sdfray/ir/simplify.hpp"
+#include "sdfray/lang/evaluate.hpp"
+#include "sdfray/scene/scene.hpp"
+
+namespace {
+
+using namespace sdfray;
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+const Op kAllOps[] = {
+#define SDFRAY_X(name, num, arity, text, rule) Op::name,
+    SDFRAY_OPCODES(SDFRAY_X)
+#undef SDFRAY_X
+};
+
+// Per opcode: where its random arguments come from. The switch has no default, so a new opcode
+// does not compile until it has a case here (and the test below checks each one is filled in).
+struct OpCase {
+  bool defined = false;
+  float lo = -10.f, hi = 10.f;  // random arguments (each argument) are drawn from here
+};
+
+OpCase case_for(Op op) {
+  switch (op) {
+    case Op::Const:
+    case Op::VarX:
+    case Op::VarY:
+    case Op::VarZ:
+    case Op::Neg:
+    case Op::Abs:
+    case Op::Square:
+    case Op::Floor:
+    case Op::Fract:
+    case Op::Sign:
+    case Op::Add:
+    case Op::Sub:
+    case Op::Mul:
+    case Op::Div:
+    case Op::Min:
+    case Op::Max:
+    case Op::Atan2:
+    case Op::Mod:
+    case Op::Material:
+    case Op::MulAdd:
+    case Op::Atan:
+    case Op::Tan:
+      return {true, -10.f, 10.f};
+    case Op::Sqrt:
+    case Op::Ln:
+      return {true, -1.f, 20.f};
+    case Op::Sin:
+    case Op::Cos:
+      return {true, -40.f, 40.f};
+    case Op::Asin:
+    case Op::Acos:
+      return {true, -1.25f, 1.25f};
+    case Op::Exp:
+      return {true, -100.f, 100.f};
+    case Op::Pow:
+      return {true, -4.f, 4.f};
+    case Op::Less:
+    case Op::LessEqual:
+    case Op::Equal:
+    case Op::Select:
+      return {true, -2.f, 2.f};
+    case Op::SmoothMin:
+      return {true, -1.f, 1.f};
+  }
+  return {};
+}
+
+std::vector<float> awkward_values() {
+  std::vector<float> v = {0.f, -0.f, 1.f, -1.f, 0.5f, -0.5f, 2.f, -2.f, 3.f, 1e30f, -1e30f,
+                          1e-30f, -1e-30f, 1e-40f, -1e-40f,
+                          std::numeric_limits<float>::denorm_min(),
+                          std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
+                          kNaN, kInf, -kInf, 65536.f, 65537.f, 1e6f, 0.25f, 100.5f};
+  for (float m : {0.5f, 1.f, 1.5f, 2.f, 3.f, 100.f}) {
+    for (float s : {1.f, -1.f}) {
+      const float x = s * m * kPi;
+      v.push_back(x);
+      v.push_back(std::nextafter(x, kInf));
+      v.push_back(std::nextafter(x, -kInf));
+    }
+  }
+  return v;
+}
+
+bool same(float a, float b) {
+  return (a != a && b != b) || std::bit_cast<uint32_t>(a) == std::bit_cast<uint32_t>(b);
+}
+
+std::string show(float v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.9g (0x%08x)", v, std::bit_cast<uint32_t>(v));
+  return buf;
+}
+
+// x, y, z and then the op over them.
+Tape single_op(Op op, float imm = 0.f) {
+  Tape t;
+  t.code = {{Op::VarX}, {Op::VarY}, {Op::VarZ}};
+  t.code.push_back({op, 0, 1, 2, imm});
+  return t;
+}
+
+Interval interval_of(float v) { return Interval::point(v); }
+
+// A float drawn inside a box (its ends included, NaN when the box allows it).
+float sample(const Interval& b, std::mt19937& rng) {
+  std::uniform_int_distribution<int> pick(0, 15);
+  const int p = pick(rng);
+  if (b.maybe_nan && p == 0) return kNaN;
+  if (p == 1) return b.lo;
+  if (p == 2) return b.hi;
+  double lo = std::isfinite(b.lo) ? b.lo : -3.4e38, hi = std::isfinite(b.hi) ? b.hi : 3.4e38;
+  if (lo > hi) return b.lo;
+  double t = std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+  if (p == 3) t = t * t * t * 1e-3;  // close to the lower end
+  float v = static_cast<float>(lo + t * (hi - lo));
+  return std::min(std::max(v, b.lo), b.hi);
+}
+
+float random_value(const OpCase& oc, const std::vector<float>& awk, std::mt19937& rng) {
+  if (std::uniform_int_distribution<int>(0, 3)(rng) == 0)
+    return awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)];
+  return std::uniform_real_distribution<float>(oc.lo, oc.hi)(rng);
+}
+
+Interval random_box(const OpCase& oc, const std::vector<float>& awk, std::mt19937& rng) {
+  float a = random_value(oc, awk, rng), b = random_value(oc, awk, rng);
+  if (std::uniform_int_distribution<int>(0, 4)(rng) == 0) b = a;  // a point
+  const bool nan = a != a || b != b || std::uniform_int_distribution<int>(0, 19)(rng) == 0;
+  if (a != a) a = -kInf;
+  if (b != b) b = kInf;
+  if (b < a) std::swap(a, b);
+  return {a, b, nan};
+}
+
+TEST(Conformance, EveryOpcodeHasACase) {
+  EXPECT_EQ(std::size(kAllOps), static_cast<size_t>(kOpCount));
+  for (Op op : kAllOps) EXPECT_TRUE(case_for(op).defined) << op_info(op).text;
+}
+
+// Runs every evaluator at the given argument triples of one op and compares.
+void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* compared) {
+  const OpInfo& info = op_info(op);
+  for (size_t start = 0; start < args.size(); start += BatchEvaluator::kLanes) {
+    const int n = static_cast<int>(std::min<size_t>(BatchEvaluator::kLanes, args.size() - start));
+    float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {}, z[BatchEvaluator::kLanes] = {};
+    float out[BatchEvaluator::kLanes] = {};
+    // Const reads its immediate: one tape per value, so the batch runs one lane at a time.
+    if (op == Op::Const) {
+      for (int i = 0; i < n; ++i) {
+        const float imm = args[start + i][0];
+        Tape t = single_op(op, imm);
+        BatchEvaluator batch(t);
+        batch.eval(x, y, z, 1, out);
+        const float ref = PointEvaluator(t).eval(0.f, 0.f, 0.f);
+        EXPECT_TRUE(same(ref, out[0])) << "const " << show(imm);
+        EXPECT_TRUE(same(ref, GradientEvaluator(t).eval({0.f, 0.f, 0.f}).v));
+        IntervalEvaluator iv(t);
+        EXPECT_TRUE(iv.eval({0, 0}, {0, 0}, {0, 0}).contains(ref)) << show(imm);
+        ++*compared;
+      }
+      continue;
+    }
+    const float imm = op == Op::Material ? 3.f : 0.f;
+    Tape t = single_op(op, imm);
+    for (int i = 0; i < n; ++i) {
+      x[i] = args[start + i][0];
+      y[i] = args[start + i][1];
+      z[i] = args[start + i][2];
+    }
+    BatchEvaluator batch(t);
+    batch.eval(x, y, z, n, out);
+    PointEvaluator point(t);
+    GradientEvaluator grad(t);
+    IntervalEvaluator iv(t);
+    for (int i = 0; i < n; ++i) {
+      const float ref = point.eval(x[i], y[i], z[i]);
+      std::string where = std::string(info.text) + "(" + show(x[i]);
+      if (info.arity >= 2) where += ", " + show(y[i]);
+      if (info.arity >= 3) where += ", " + show(z[i]);
+      where += ") = " + show(ref);
+      EXPECT_TRUE(same(ref, out[i])) << "batch: " << show(out[i]) << " at " << where;
+      const float dv = grad.eval({x[i], y[i], z[i]}).v;
+      EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;
+      const Interval r = iv.eval(interval_of(x[i]), interval_of(y[i]), interval_of(z[i]));
+      EXPECT_TRUE(r.contains(ref)) << "interval [" << show(r.lo) << ", " << show(r.hi)
+                                   << "] nan " << r.maybe_nan << " at " << where;
+      ++*compared;
+    }
+  }
+}
+
+TEST(Conformance, AwkwardInputsEveryEvaluator) {
+  const std::vector<float> awk = awkward_values();
+  for (Op op : kAllOps) {
+    const int arity = op_info(op).arity;
+    std::vector<std::array<float, 3>> args;
+    for (float a : awk) {
+      if (arity < 2) {
+        args.push_back({a, 0.f, 0.f});
+        continue;
+      }
+      for (float b : awk) {
+        if (arity < 3) {
+          args.push_back({a, b, 0.f});
+          continue;
+        }
+        for (float c : awk) args.push_back({a, b, c});
+      }
+    }
+    int compared = 0;
+    check_points(op, args, &compared);
+    EXPECT_EQ(compared, static_cast<int>(args.size()));
+  }
+}
+
+TEST(Conformance, RandomInputsEveryEvaluator) {
+  std::mt19937 rng(1234);
+  for (Op op : kAllOps) {
+    const OpCase oc = case_for(op);
+    std::uniform_real_distribution<float> u(oc.lo, oc.hi);
+    std::vector<std::array<float, 3>> args;
+    for (int i = 0; i < 2000; ++i) args.push_back({u(rng), u(rng), u(rng)});
+    int compared = 0;
+    check_points(op, args, &compared);
+    EXPECT_EQ(compared, 2000);
+  }
+}
+
+// The argument a decided choice stands for (see ir/simplify.cpp).
+int chosen_arg(const Instr& in, uint8_t choice) {
+  if (choice == kBoth) return -1;
+  if (in.op == Op::Select) return static_cast<int>(choice == kFirst ? in.b : in.c);
+  return static_cast<int>(choice == kFirst ? in.a : in.b);
+}
+
+// Every slot's enclosure contains the reference slot value at `p`, and every decided choice's
+// value is its chosen argument's, bit for bit. Returns false (after reporting) on a failure.
+bool check_box_point(const Tape& t, const IntervalEvaluator& iv, const float p[3],
+                     std::vector<float>& slots, const std::string& what) {
+  run_tape<float>(t, p, slots);
+  const auto& encl = iv.values();
+  const auto& ch = iv.choices();
+  for (size_t i = 0; i < t.code.size(); ++i) {
+    if (!encl[i].contains(slots[i])) {
+      ADD_FAILURE() << what << ": instruction " << i << " (" << op_info(t.code[i].op).text
+                    << ") value " << show(slots[i]) << " outside [" << show(encl[i].lo) << ", "
+                    << show(encl[i].hi) << "] nan " << encl[i].maybe_nan << " at ("
+                    << show(p[0]) << ", " << show(p[1]) << ", " << show(p[2]) << ")\n"
+                    << t.to_text();
+      return false;
+    }
+    const int c = chosen_arg(t.code[i], ch[i]);
+    if (c >= 0 && !same(slots[i], slots[c])) {
+      ADD_FAILURE() << what << ": choice " << int(ch[i]) << " of instruction " << i << " ("
+                    << op_info(t.code[i].op).text << ") gives " << show(slots[c])
+                    << ", the op " << show(slots[i]) << "\n"
+                    << t.to_text();
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(Conformance, IntervalSingleOpsOnRandomBoxes) {
+  std::mt19937 rng(99);
+  const std::vector<float> awk = awkward_values();
+  std::vector<float> slots;
+  for (Op op : kAllOps) {
+    const OpCase oc = case_for(op);
+    int decided = 0, points = 0;
+    for (int trial = 0; trial < 3000; ++trial) {
+      const float imm = op == Op::Const ? random_value(oc, awk, rng) : 3.f;
+      const Tape t = single_op(op, imm);
+      Interval box[3];
+      for (auto& b : box) b = random_box(oc, awk, rng);
+      IntervalEvaluator iv(t);
+      iv.eval(box[0], box[1], box[2]);
+      decided += iv.choices().back() != kBoth;
+      bool ok = true;
+      for (int k = 0; k < 24 && ok; ++k) {
+        const float p[3] = {sample(box[0], rng), sample(box[1], rng), sample(box[2], rng)};
+        ok = check_box_point(t, iv, p, slots, op_info(op).text.data());
+        ++points;
+      }
+      if (!ok) break;
+    }
+    EXPECT_EQ(points, 3000 * 24) << op_info(op).text;
+    if (op == Op::Min || op == Op::Max || op == Op::Select || op == Op::SmoothMin) {
+      EXPECT_GT(decided, 300) << op_info(op).text;
+    }
+  }
+}
+
+// A random tape: x, y, z, a few constants, then `ops` random instructions whose arguments lean
+// towards the most recent values (so the tape is deep: depth ~6 for 12 instructions).
+Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
+  Tape t;
+  t.code = {{Op::VarX}, {Op::VarY}, {Op::VarZ}};
+  std::uniform_real_distribution<float> u(-3.f, 3.f);
+  for (int i = 0; i < 3; ++i) {
+    const bool odd = std::uniform_int_distribution<int>(0, 5)(rng) == 0;
+    t.code.push_back({Op::Const, 0, 0, 0,
+                      odd ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
+                          : u(rng)});
+  }
+  for (int i = 0; i < ops; ++i) {
+    const Op op = kAllOps[std::uniform_int_distribution<int>(4, kOpCount - 1)(rng)];
+    const uint32_t n = static_cast<uint32_t>(t.code.size());
+    auto arg = [&] {
+      const uint32_t back = std::uniform_int_distribution<uint32_t>(1, std::min(n, 4u))(rng);
+      return std::uniform_int_distribution<int>(0, 2)(rng) == 0
+                 ? std::uniform_int_distribution<uint32_t>(0, n - 1)(rng)
+                 : n - back;
+    };
+    Instr in{op, arg(), arg(), arg(), 0.f};
+    if (op == Op::Material) in.imm = float(std::uniform_int_distribution<int>(2, 9)(rng));
+    t.code.push_back(in);
+  }
+  return t;
+}
+
+TEST(Conformance, IntervalComposedTapesOnRandomBoxes) {
+  std::mt19937 rng(2024);
+  const std::vector<float> awk = awkward_values();
+  const OpCase wide{true, -4.f, 4.f};
+  std::vector<float> slots;
+  int points = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const Tape t = random_tape(rng, awk, 12);
+    IntervalEvaluator iv(t);
+    for (int boxes = 0; boxes < 4; ++boxes) {
+      Interval box[3];
+      for (auto& b : box) b = random_box(wide, awk, rng);
+      iv.eval(box[0], box[1], box[2]);
+      bool ok = true;
+      for (int k = 0; k < 16 && ok; ++k) {
+        const float p[3] = {sample(box[0], rng), sample(box[1], rng), sample(box[2], rng)};
+        ok = check_box_point(t, iv, p, slots, "composed");
+        points += ok;
+      }
+      if (!ok) return;
+    }
+  }
+  EXPECT_EQ(points, 4000 * 4 * 16);
+}
+
+// ---- simplification ---------------------------------------------------------------------------
+
+// A random scene-like field: primitives (spheres, boxes, planes) under materials, combined by
+// min, max, max(a, -b), smooth minimums and selects.
+struct SceneGen {
+  std::mt19937& rng;
+  TapeBuilder& b;
+  float u(float lo, float hi) { return std::uniform_real_distribution<float>(lo, hi)(rng); }
+  int pick(int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); }
+  Sym x() { return Sym(&b, b.var(0)); }
+  Sym y() { return Sym(&b, b.var(1)); }
+  Sym z() { return Sym(&b, b.var(2)); }
+  Sym tag(Sym s) { return sym_op(Op::Material, s, Sym(), Sym(), float(2 + pick(5))); }
+  Sym primitive() {
+    const float cx = u(-2, 2), cy = u(-2, 2), cz = u(-2, 2);
+    Sym px = x() - cx, py = y() - cy, pz = z() - cz;
+    Sym d;
+    switch (pick(3)) {
+      case 0: d = sqrt(fma(px, px, fma(py, py, pz * pz))) - u(0.1f, 1.f); break;
+      case 1: {
+        Sym qx = abs(px) - u(0.1f, 1.f), qy = abs(py) - u(0.1f, 1.f), qz = abs(pz) - u(0.1f, 1.f);
+        d = max(max(qx, qy), qz);
+        break;
+      }
+      default: d = y() - u(-2, 0); break;
+    }
+    return pick(2) ? tag(d) : d;
+  }
+  Sym tree(int depth) {
+    if (depth == 0 || pick(4) == 0) return primitive();
+    Sym l = tree(depth - 1), r = tree(depth - 1);
+    switch (pick(6)) {
+      case 0:
+      case 1: return min(l, r);
+      case 2: return max(l, r);
+      case 3: return max(l, -r);
+      case 4: {
+        const float k = pick(4) == 0 ? (pick(2) ? 0.f : -0.1f) : u(0.01f, 0.5f);
+        return smooth_min(l, r, Sym(k));
+      }
+      default: return select(less(x(), Sym(u(-2, 2))), l, r);
+    }
+  }
+};
+
+void expect_same_material(const MaterialSample& a, const MaterialSample& b, const char* what) {
+  EXPECT_EQ(a.id, b.id) << what;
+  EXPECT_EQ(a.other, b.other) << what;
+  EXPECT_TRUE(same(a.weight, b.weight)) << what;
+}
+
+TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
+  std::mt19937 rng(7);
+  Simplifier simplifier;
+  Tape small;
+  size_t before = 0, after = 0;
+  int shrunk = 0, points = 0, trials = 0;
+  for (int scene = 0; scene < 300; ++scene) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    Sym f = gen.tree(5);
+    if (f.is_const()) continue;
+    const Tape t = b.finish(f.id, 3);
+    IntervalEvaluator iv(t);
+    PointEvaluator full(t);
+    for (int box = 0; box < 20; ++box) {
+      Interval bx[3];
+      const float half = gen.u(0.01f, 1.5f);
+      for (auto& i : bx) {
+        const float c = gen.u(-2.5f, 2.5f);
+        i = {c - half, c + half, false};
+      }
+      iv.eval(bx[0], bx[1], bx[2]);
+      SimplifyStats st;
+      simplifier.run(t, iv.choices().data(), &small, &st);
+      ++trials;
+      EXPECT_EQ(st.before, t.size());
+      EXPECT_EQ(st.after, small.size());
+      ASSERT_LE(small.size(), t.size());
+      before += t.size();
+      after += small.size();
+      shrunk += small.size() < t.size();
+      PointEvaluator part(small);
+      for (int k = 0; k < 32; ++k) {
+        const vec3 p{sample(bx[0], rng), sample(bx[1], rng), sample(bx[2], rng)};
+        MaterialSample ma, mb;
+        const float va = full.eval_material(p, &ma), vb = part.eval_material(p, &mb);
+        ASSERT_TRUE(same(va, vb)) << show(va) << " vs " << show(vb) << "\n"
+                                  << t.to_text() << "---\n"
+                                  << small.to_text();
+        expect_same_material(ma, mb, "material");
+        ++points;
+      }
+    }
+  }
+  EXPECT_GT(trials, 4000);
+  EXPECT_EQ(points, trials * 32);
+  // Small boxes decide most choices: the tapes get much shorter on average.
+  EXPECT_GT(shrunk, trials / 2);
+  EXPECT_LT(after * 2, before);
+}
+
+TEST(Conformance, SimplifyKeepsOutputAndMaterial) {
+  // min(material 5 (x - 1), material 7 (x + 1)) over x in [2, 3]: the first side alone.
+  TapeBuilder b;
+  Sym x(&b, b.var(0));
+  Sym l = sym_op(Op::Material, x - 1.f, Sym(), Sym(), 5.f);
+  Sym r = sym_op(Op::Material, x + 1.f, Sym(), Sym(), 7.f);
+  const Tape t = b.finish(min(l, r).id, 3);
+  IntervalEvaluator iv(t);
+  const Interval v = iv.eval({2.f, 3.f}, {0.f, 0.f}, {0.f, 0.f});
+  EXPECT_EQ(v.lo, 1.f);
+  EXPECT_EQ(v.hi, 2.f);
+  EXPECT_EQ(iv.choices().back(), kFirst);
+  SimplifyStats st;
+  const Tape s = simplify(t, iv.choices(), &st);
+  EXPECT_EQ(st.decided, 1u);
+  ASSERT_EQ(s.size(), 4u);  // x, 1, x - 1 (an add of -1), material
+  EXPECT_EQ(s.code.back().op, Op::Material);
+  EXPECT_EQ(s.code.back().imm, 5.f);
+  MaterialSample m;
+  EXPECT_EQ(PointEvaluator(s).eval_material({2.5f, 0.f, 0.f}, &m), 1.5f);
+  EXPECT_EQ(m.id, 5);
+  // max instead: undecided over nothing here either, the second side alone.
+  const Tape t2 = b.finish(max(l, r).id, 3);
+  IntervalEvaluator iv2(t2);
+  iv2.eval({2.f, 3.f}, {0.f, 0.f}, {0.f, 0.f});
+  EXPECT_EQ(iv2.choices().back(), kSecond);
+  const Tape s2 = simplify(t2, iv2.choices());
+  EXPECT_EQ(PointEvaluator(s2).eval_material({2.5f, 0.f, 0.f}, &m), 3.5f);
+  EXPECT_EQ(m.id, 7);
+}
+
+TEST(Conformance, SmoothMinChoiceNeedsTheBlendOff) {
+  Tape t = single_op(Op::SmoothMin);
+  IntervalEvaluator iv(t);
+  // a in [0, 1], b in [1.5, 2]: apart by 0.5. With k = 0.5 the blend is off; with 0.6 it is on.
+  iv.eval({0.f, 1.f}, {1.5f, 2.f}, {0.5f, 0.5f});
+  EXPECT_EQ(iv.choices().back(), kFirst);
+  const Interval on = iv.eval({0.f, 1.f}, {1.5f, 2.f}, {0.6f, 0.6f});
+  EXPECT_EQ(iv.choices().back(), kBoth);
+  // The enclosure is tight: the smallest value is smooth_min(0, 1.5, 0.6) = 0, the largest
+  // smooth_min(1, 2, 0.6) = 1; with b in [1.5, 1.5] it is smooth_min(1, 1.5, 0.6), blended.
+  EXPECT_NEAR(on.lo, 0.f, 1e-5f);
+  EXPECT_NEAR(on.hi, 1.f, 1e-5f);
+  const Interval blended = iv.eval({0.f, 1.f}, {1.5f, 1.5f}, {0.6f, 0.6f});
+  EXPECT_NEAR(blended.hi, 1.f - 0.15f / 36.f, 1e-5f);
+  EXPECT_GE(blended.hi, smooth_min(1.f, 1.5f, 0.6f));
+  EXPECT_FALSE(on.maybe_nan);
+  iv.eval({3.f, 4.f}, {0.f, 1.f}, {0.f, 0.f});  // k = 0: the sharp minimum
+  EXPECT_EQ(iv.choices().back(), kSecond);
+}
+
+TEST(Conformance, IntervalRangesOfTrigAndDomains) {
+  auto run1 = [](Op op, Interval a) {
+    Tape t = single_op(op);
+    return IntervalEvaluator(t).eval(a, {0, 0}, {0, 0});
+  };
+  const Interval s = run1(Op::Sin, {0.1f, 0.2f});
+  EXPECT_NEAR(s.lo, std::sin(0.1f), 2e-6f);
+  EXPECT_NEAR(s.hi, std::sin(0.2f), 2e-6f);
+  const Interval top = run1(Op::Sin, {1.f, 2.f});  // passes pi/2
+  EXPECT_GE(top.hi, 1.f);
+  EXPECT_LT(top.hi, 1.00001f);
+  EXPECT_NEAR(top.lo, std::sin(1.f), 2e-6f);
+  const Interval c = run1(Op::Cos, {3.f, 3.5f});  // passes pi
+  EXPECT_LE(c.lo, -1.f);
+  EXPECT_GT(c.lo, -1.00001f);
+  const Interval sq = run1(Op::Sqrt, {-1.f, 4.f});
+  EXPECT_EQ(sq.lo, 0.f);
+  EXPECT_EQ(sq.hi, 2.f);
+  EXPECT_TRUE(sq.maybe_nan);
+  const Interval neg = run1(Op::Sqrt, {-4.f, -1.f});
+  EXPECT_TRUE(neg.maybe_nan);
+  const Interval tn = run1(Op::Tan, {1.f, 2.f});  // passes the pole
+  EXPECT_EQ(tn.lo, -kInf);
+  EXPECT_EQ(tn.hi, kInf);
+  Tape d = single_op(Op::Div);
+  const Interval q = IntervalEvaluator(d).eval({1.f, 2.f}, {-1.f, 1.f}, {0, 0});
+  EXPECT_EQ(q.lo, -kInf);
+  EXPECT_EQ(q.hi, kInf);
+  EXPECT_FALSE(q.maybe_nan);  // no 0 / 0 possible
+}
+
+// ---- the thesis scene -------------------------------------------------------------------------
+
+TEST(Conformance, ThesisSceneSimplifiesPerBox) {
+  LoadResult r = load_scene_file(SDFRAY_SHARED_DIR "/bench/thesis/thesis.sdfr");
+  if (!r) GTEST_SKIP() << "no thesis scene in ../shared";
+  const Tape t = compile(*r.scene);
+  IntervalEvaluator iv(t);
+  Simplifier simplifier;
+  Tape small;
+  PointEvaluator full(t);
+  struct Box {
+    const char* name;
+    Interval x, y, z;
+  };
+  const Box boxes[] = {
+      {"red box", {-0.1f, 0.1f}, {0.2f, 0.4f}, {-0.1f, 0.1f}},
+      {"twisted box", {-1.3f, -1.1f}, {0.4f, 0.6f}, {-0.1f, 0.1f}},
+      {"whole scene", {-3.f, 3.f}, {-1.f, 3.f}, {-3.f, 3.f}},
+  };
+  std::mt19937 rng(5);
+  for (const Box& b : boxes) {
+    iv.eval(b.x, b.y, b.z);
+    SimplifyStats st;
+    simplifier.run(t, iv.choices().data(), &small, &st);
+    PointEvaluator part(small);
+    for (int k = 0; k < 2000; ++k) {
+      const vec3 p{sample(b.x, rng), sample(b.y, rng), sample(b.z, rng)};
+      MaterialSample ma, mb;
+      ASSERT_TRUE(same(full.eval_material(p, &ma), part.eval_material(p, &mb))) << b.name;
+      expect_same_material(ma, mb, b.name);
+    }
+    // Timing: interval evaluation and simplification per call.
+    const int reps = 20000;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < reps; ++i) {
+      iv.eval(b.x, b.y, b.z);
+      simplifier.run(t, iv.choices().data(), &small);
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    const double us = std::chrono::duration<double, std::micro>(t1 - t0).count() / reps;
+    std::printf("thesis %-12s: %zu -> %zu instructions (%zu choices decided), %.2f us per eval+simplify\n",
+                b.name, st.before, st.after, st.decided, us);
+    if (std::string(b.name) == "red box") {
+      EXPECT_LT(st.after * 2, st.before);
+    }
+    if (std::string(b.name) == "whole scene") {
+      EXPECT_EQ(st.after, st.before);
+    }
+  }
+}
+
+}  // namespace
