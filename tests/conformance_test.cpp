@@ -593,17 +593,21 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       ASSERT_TRUE(same(full.eval_material(p, &ma), part.eval_material(p, &mb))) << b.name;
       expect_same_material(ma, mb, b.name);
     }
-    // Timing: interval evaluation and simplification per call.
+    // Timing per call: the interval evaluation, then the simplification (best of 5 runs).
     const int reps = 20000;
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < reps; ++i) {
-      iv.eval(b.x, b.y, b.z);
-      simplifier.run(t, iv.choices().data(), &small);
+    double eval_us = 1e9, simplify_us = 1e9;
+    for (int run = 0; run < 5; ++run) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < reps; ++i) iv.eval(b.x, b.y, b.z);
+      const auto t1 = std::chrono::steady_clock::now();
+      for (int i = 0; i < reps; ++i) simplifier.run(t, iv.choices().data(), &small);
+      const auto t2 = std::chrono::steady_clock::now();
+      eval_us = std::min(eval_us, std::chrono::duration<double, std::micro>(t1 - t0).count() / reps);
+      simplify_us =
+          std::min(simplify_us, std::chrono::duration<double, std::micro>(t2 - t1).count() / reps);
     }
-    const auto t1 = std::chrono::steady_clock::now();
-    const double us = std::chrono::duration<double, std::micro>(t1 - t0).count() / reps;
-    std::printf("thesis %-12s: %zu -> %zu instructions (%zu choices decided), %.2f us per eval+simplify\n",
-                b.name, st.before, st.after, st.decided, us);
+    std::printf("thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",
+                b.name, st.before, st.after, st.decided, eval_us, simplify_us);
     if (std::string(b.name) == "red box") {
       EXPECT_LT(st.after * 2, st.before);
     }

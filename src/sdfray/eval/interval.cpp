@@ -15,6 +15,9 @@ constexpr double kPiD = 3.14159265358979323846;
 constexpr float kTrigBound = 1.000001f;
 // Absolute slack on the exact sin and cos ranges (the polynomials' error, 2 ulp of 1 at most).
 constexpr double kTrigSlack = 1e-6;
+// The ulps by which the values of the C library's functions are widened: their error is
+// within 1 ulp, so 2 would do for a monotone function; 4 leaves room.
+constexpr int kLibUlps = 4;
 
 float down(float x, int n = 1) {
   for (int i = 0; i < n; ++i) x = std::nextafter(x, -kInf);
@@ -46,11 +49,11 @@ Interval hull(const Interval& a, const Interval& b) {
   return {std::min(a.lo, b.lo), std::max(a.hi, b.hi), a.maybe_nan || b.maybe_nan};
 }
 
-// A function of the C library that is increasing: its values at the ends, widened by 2 ulp
+// A function of the C library that is increasing: its values at the ends, widened by kLibUlps
 // each way (its error is below 1 ulp, so a neighbour inside the interval cannot be lower).
 template <class F>
 Interval increasing(F f, float lo, float hi, bool nan) {
-  return fix({down(f(lo), 2), up(f(hi), 2), nan});
+  return fix({down(f(lo), kLibUlps), up(f(hi), kLibUlps), nan});
 }
 
 // min and max of f over the four corners, or nothing (NaN at a corner: the caller falls back).
@@ -151,13 +154,13 @@ Interval pow_iv(const Interval& a, const Interval& b) {
     const Interval m = abs_iv(a);
     Interval r;
     if (y > 0.f) {
-      r = odd ? Interval{down(p(a.lo, y), 2), up(p(a.hi, y), 2)}
-              : Interval{down(p(m.lo, y), 2), up(p(m.hi, y), 2)};
+      r = odd ? Interval{down(p(a.lo, y), kLibUlps), up(p(a.hi, y), kLibUlps)}
+              : Interval{down(p(m.lo, y), kLibUlps), up(p(m.hi, y), kLibUlps)};
     } else if (has_zero(a)) {
-      r = odd ? Interval{-kInf, kInf} : Interval{down(p(m.hi, y), 2), kInf};
+      r = odd ? Interval{-kInf, kInf} : Interval{down(p(m.hi, y), kLibUlps), kInf};
     } else {
-      r = odd ? Interval{down(p(a.hi, y), 2), up(p(a.lo, y), 2)}
-              : Interval{down(p(m.hi, y), 2), up(p(m.lo, y), 2)};
+      r = odd ? Interval{down(p(a.hi, y), kLibUlps), up(p(a.lo, y), kLibUlps)}
+              : Interval{down(p(m.hi, y), kLibUlps), up(p(m.lo, y), kLibUlps)};
     }
     r.maybe_nan = a.maybe_nan;
     return fix(r);
@@ -166,11 +169,11 @@ Interval pow_iv(const Interval& a, const Interval& b) {
   float lo, hi;
   if (a.lo > 0.f) {
     if (!corners(p, a, b, &lo, &hi)) return Interval::everything();
-    return fix({down(lo, 2), up(hi, 2), nan_in});
+    return fix({down(lo, kLibUlps), up(hi, kLibUlps), nan_in});
   }
   // Negative or zero bases: |pow(x, y)| = pow(|x|, y) where it is a number.
   if (!corners(p, abs_iv(a), b, &lo, &hi)) return Interval::everything();
-  hi = up(hi, 2);
+  hi = up(hi, kLibUlps);
   return fix({-hi, hi, nan_in || a.lo < 0.f});
 }
 
@@ -180,7 +183,7 @@ Interval atan2_iv(const Interval& y, const Interval& x) {
   float lo, hi;
   if ((x.lo > 0.f || y.lo > 0.f || y.hi < 0.f) &&
       corners([](float a, float b) { return std::atan2(a, b); }, y, x, &lo, &hi))
-    return fix({std::max(down(lo, 2), -pi_up), std::min(up(hi, 2), pi_up), nan});
+    return fix({std::max(down(lo, kLibUlps), -pi_up), std::min(up(hi, kLibUlps), pi_up), nan});
   return {-pi_up, pi_up, nan};
 }
 
@@ -310,7 +313,7 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       const bool nan = a.maybe_nan || a.lo < -1.f || a.hi > 1.f;
       const float lo = std::max(a.lo, -1.f), hi = std::min(a.hi, 1.f);
       if (op == Op::Asin) return increasing([](float x) { return std::asin(x); }, lo, hi, nan);
-      return fix({down(std::acos(hi), 2), up(std::acos(lo), 2), nan});
+      return fix({down(std::acos(hi), kLibUlps), up(std::acos(lo), kLibUlps), nan});
     }
     case Op::Atan: return increasing([](float x) { return std::atan(x); }, a.lo, a.hi, a.maybe_nan);
     case Op::Exp: {

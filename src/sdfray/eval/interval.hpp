@@ -10,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "sdfray/ir/simplify.hpp"
 #include "sdfray/ir/tape.hpp"
 
 namespace sdfray {
@@ -36,13 +37,6 @@ struct Interval {
 // Interval arithmetic for one opcode (c is only read by ternary ops, b by binary ones).
 Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval& c, float imm,
                      const Interval point[3]);
-
-// What a min, max, smooth-min or select instruction needs inside a box.
-enum Choice : uint8_t {
-  kBoth = 0,   // undecided (and every instruction that is not a choice)
-  kFirst = 1,  // min/max/smooth-min: argument a alone; select: the `then` value (argument b)
-  kSecond = 2  // min/max/smooth-min: argument b alone; select: the `else` value (argument c)
-};
 
 class IntervalEvaluator {
  public:

@@ -1,10 +1,20 @@
 #include "sdfray/ir/simplify.hpp"
 
-#include "sdfray/eval/interval.hpp"
-
 namespace sdfray {
 
 namespace {
+// Arity by opcode number, for the inner loops (op_info is out of line).
+struct ArityTable {
+  uint8_t arity[256] = {};
+  constexpr ArityTable() {
+#define SDFRAY_X(name, num, ar, text, rule) arity[num] = ar;
+    SDFRAY_OPCODES(SDFRAY_X)
+#undef SDFRAY_X
+  }
+};
+constexpr ArityTable kArity;
+int arity_of(Op op) { return kArity.arity[static_cast<uint8_t>(op)]; }
+
 // The argument a decided choice instruction stands for, or `self` when it is undecided.
 uint32_t chosen(const Instr& in, uint8_t choice, uint32_t self) {
   switch (in.op) {
@@ -47,24 +57,27 @@ void Simplifier::run(const Tape& in, const uint8_t* choices, Tape* out, Simplify
   for (uint32_t i = root + 1; i-- > 0;) {
     if (!live_[i]) continue;
     const Instr& ins = code[i];
-    const int arity = op_info(ins.op).arity;
+    const int arity = arity_of(ins.op);
     if (arity >= 1) live_[alias_[ins.a]] = 1;
     if (arity >= 2) live_[alias_[ins.b]] = 1;
     if (arity >= 3) live_[alias_[ins.c]] = 1;
   }
   // Emit in order; the root is the last live instruction, so it stays last.
-  out->code.reserve(root + 1);
+  out->code.resize(root + 1);
+  Instr* emitted = out->code.data();
+  uint32_t count = 0;
   for (uint32_t i = 0; i <= root; ++i) {
     if (!live_[i]) continue;
     Instr ins = code[i];
-    const int arity = op_info(ins.op).arity;
+    const int arity = arity_of(ins.op);
     ins.a = arity >= 1 ? renumber_[alias_[ins.a]] : 0;
     ins.b = arity >= 2 ? renumber_[alias_[ins.b]] : 0;
     ins.c = arity >= 3 ? renumber_[alias_[ins.c]] : 0;
-    renumber_[i] = static_cast<uint32_t>(out->code.size());
-    out->code.push_back(ins);
+    renumber_[i] = count;
+    emitted[count++] = ins;
   }
-  if (stats) *stats = SimplifyStats{n, out->code.size(), decided};
+  out->code.resize(count);
+  if (stats) *stats = SimplifyStats{n, count, decided};
 }
 
 Tape simplify(const Tape& tape, const std::vector<uint8_t>& choices, SimplifyStats* stats) {

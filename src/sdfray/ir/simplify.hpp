@@ -13,6 +13,14 @@
 
 namespace sdfray {
 
+// What each instruction needs inside a box (IntervalEvaluator::choices() holds one per
+// instruction); only min, max, smooth-min and select are ever decided.
+enum Choice : uint8_t {
+  kBoth = 0,   // undecided (and every instruction that is not a choice)
+  kFirst = 1,  // min/max/smooth-min: argument a alone; select: the `then` value (argument b)
+  kSecond = 2  // min/max/smooth-min: argument b alone; select: the `else` value (argument c)
+};
+
 struct SimplifyStats {
   size_t before = 0;   // instructions in
   size_t after = 0;    // instructions out
