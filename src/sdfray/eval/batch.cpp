@@ -107,7 +107,7 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
         SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] > a[i] ? b[i] : a[i])) break;
       case Op::Pow: for (int i = 0; i < n; ++i) o[i] = std::pow(a[i], b[i]); break;
       case Op::Atan2: for (int i = 0; i < n; ++i) o[i] = std::atan2(a[i], b[i]); break;
-      case Op::Mod: SDFRAY_LANES(a[i] - b[i] * std::floor(a[i] / b[i])) break;
+      case Op::Mod: SDFRAY_LANES(std::fma(-b[i], std::floor(a[i] / b[i]), a[i])) break;
       case Op::Less: SDFRAY_LANES(a[i] < b[i] ? 1.f : 0.f) break;
       case Op::LessEqual: SDFRAY_LANES(a[i] <= b[i] ? 1.f : 0.f) break;
       case Op::Equal: SDFRAY_LANES(a[i] == b[i] ? 1.f : 0.f) break;
