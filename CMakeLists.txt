@@ -39,6 +39,7 @@ add_library(sdfray_core STATIC
   src/sdfray/lang/builtins.cpp
   src/sdfray/util/bigstack.cpp
   src/sdfray/eval/batch.cpp
+  src/sdfray/eval/spatial.cpp
   src/sdfray/render/render.cpp
   src/sdfray/check/lipschitz.cpp
   src/sdfray/check/check.cpp

@@ -135,6 +135,7 @@ int run_render(const RenderCliOptions& o) {
   RenderOptions ro;
   ro.threads = o.threads;
   ro.aovs = aovs;
+  ro.prune = !o.no_prune;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
   if (bar) {
@@ -198,6 +199,13 @@ int run_render(const RenderCliOptions& o) {
     j["mean_steps_shadow"] = st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0;
     j["max_steps"] = st.max_steps_seen;
     j["tape_size"] = tape.size();
+    j["pruned"] = st.pruned;
+    j["mean_tape_per_eval"] = st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups
+                                             : static_cast<double>(tape.size());
+    if (st.pruned)
+      j["prune"] = {{"cells", st.prune.cells}, {"leaves", st.prune.leaves}, {"tapes", st.prune.tapes},
+                    {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
+                    {"build_seconds", st.prune.seconds}};
     j["relaxation"] = field.relaxation;
     j["lipschitz"] = field.lipschitz.bound;
     j["reasons"] = {{"hit", st.reasons[0] / prim}, {"max_distance", st.reasons[1] / prim},
@@ -209,6 +217,13 @@ int run_render(const RenderCliOptions& o) {
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
+    if (st.pruned)
+      s += fmt::format("pruning   {} cells (depth {}), {} distinct tapes, {:.1f} instructions per leaf on average, "
+                       "built in {:.1f} ms; {:.1f} instructions per evaluation\n",
+                       st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
+                       st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
+    else
+      s += "pruning   off: the whole tape everywhere\n";
     s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
                                               field.lipschitz.estimated ? " estimated" : "")
@@ -250,7 +265,7 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");
   app.add_flag("--json", o->json, "Print the statistics as JSON");
   app.add_flag("--quiet", o->quiet, "No progress bar");
-  app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (this version never prunes)");
+  app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no spatial index of pruned tapes; same image)");
   return [o] { return run_render(*o); };
 }
 

@@ -8,6 +8,10 @@
 
 namespace sdfray {
 
+namespace {
+void material_program(const Tape& tape, std::vector<uint32_t>* prog, std::vector<int32_t>* slot);
+}
+
 void BatchEvaluator::Free::operator()(float* p) const { std::free(p); }
 
 BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
@@ -22,20 +26,7 @@ BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
       program_.push_back(static_cast<uint32_t>(i));
     }
   }
-  // The material program: tags, and every instruction with an argument that can carry one.
-  material_slot_.assign(tape.code.size(), -1);
-  for (size_t i = 0; i < tape.code.size(); ++i) {
-    const Instr& in = tape.code[i];
-    const OpInfo& info = op_info(in.op);
-    bool reached = info.material == MaterialRule::Tag;
-    if (info.arity >= 1 && material_slot_[in.a] >= 0) reached = true;
-    if (info.arity >= 2 && material_slot_[in.b] >= 0) reached = true;
-    if (info.arity >= 3 && material_slot_[in.c] >= 0) reached = true;
-    if (!reached) continue;
-    material_slot_[i] = static_cast<int32_t>(material_program_.size());
-    material_program_.push_back(static_cast<uint32_t>(i));
-  }
-  mats_.resize(material_program_.size() * kLanes);
+  material_program(tape, &material_program_, &material_slot_);
 }
 
 namespace {
@@ -162,28 +153,49 @@ void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const fl
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }
 
-void BatchEvaluator::eval_material(const float* x, const float* y, const float* z, int n, float* out,
-                                   MaterialSample* mats) {
-  eval(x, y, z, n, out);
-  const Instr* code = tape_->code.data();
-  const float* base = slots_.get();
+namespace {
+
+// Which instructions can carry a material: tags, and every instruction with an argument that
+// carries one. slot[i] is i's row among them, or -1.
+void material_program(const Tape& tape, std::vector<uint32_t>* prog, std::vector<int32_t>* slot) {
+  prog->clear();
+  slot->assign(tape.code.size(), -1);
+  for (size_t i = 0; i < tape.code.size(); ++i) {
+    const Instr& in = tape.code[i];
+    const OpInfo& info = op_info(in.op);
+    bool reached = info.material == MaterialRule::Tag;
+    if (info.arity >= 1 && (*slot)[in.a] >= 0) reached = true;
+    if (info.arity >= 2 && (*slot)[in.b] >= 0) reached = true;
+    if (info.arity >= 3 && (*slot)[in.c] >= 0) reached = true;
+    if (!reached) continue;
+    (*slot)[i] = static_cast<int32_t>(prog->size());
+    prog->push_back(static_cast<uint32_t>(i));
+  }
+}
+
+// Follows the materials through the program over lanes whose values are in `base` (the rules
+// of PointEvaluator::eval_material), writing the output's material of each lane to `out`.
+void follow_materials(const Tape& tape, const float* base, int n, const std::vector<uint32_t>& prog,
+                      const std::vector<int32_t>& slot, std::vector<MaterialSample>* rows, MaterialSample* out) {
+  constexpr int L = BatchEvaluator::kLanes;
+  if (rows->size() < prog.size() * L) rows->resize(prog.size() * L);
+  const Instr* code = tape.code.data();
   static const MaterialSample kNone{};
-  // The material rows of an argument (or a row of "none" for arguments that carry none).
   auto row = [&](uint32_t arg) -> const MaterialSample* {
-    const int32_t r = material_slot_[arg];
-    return r < 0 ? nullptr : &mats_[size_t(r) * kLanes];
+    const int32_t r = slot[arg];
+    return r < 0 ? nullptr : &(*rows)[size_t(r) * L];
   };
-  for (uint32_t idx : material_program_) {
+  for (uint32_t idx : prog) {
     const Instr& in = code[idx];
     const OpInfo& info = op_info(in.op);
-    MaterialSample* m = &mats_[size_t(material_slot_[idx]) * kLanes];
+    MaterialSample* m = &(*rows)[size_t(slot[idx]) * L];
     const MaterialSample* ma = info.arity >= 1 ? row(in.a) : nullptr;
     const MaterialSample* mb = info.arity >= 2 ? row(in.b) : nullptr;
     const MaterialSample* mc = info.arity >= 3 ? row(in.c) : nullptr;
     auto at = [&](const MaterialSample* r, int i) -> const MaterialSample& { return r ? r[i] : kNone; };
-    const float* va = base + size_t(in.a) * kLanes;
-    const float* vb = base + size_t(in.b) * kLanes;
-    const float* vc = base + size_t(in.c) * kLanes;
+    const float* va = base + size_t(in.a) * L;
+    const float* vb = base + size_t(in.b) * L;
+    const float* vc = base + size_t(in.c) * L;
     switch (info.material) {
       case MaterialRule::Tag:
         for (int i = 0; i < n; ++i) m[i] = MaterialSample{static_cast<int>(in.imm), 0, 0.f};
@@ -218,9 +230,25 @@ void BatchEvaluator::eval_material(const float* x, const float* y, const float* 
         break;
     }
   }
-  const uint32_t last = tape_->output();
-  const MaterialSample* r = row(last);
-  for (int i = 0; i < n; ++i) mats[i] = r ? r[i] : kNone;
+  const MaterialSample* r = row(tape.output());
+  for (int i = 0; i < n; ++i) out[i] = r ? r[i] : kNone;
+}
+
+}  // namespace
+
+void BatchEvaluator::eval_material(const float* x, const float* y, const float* z, int n, float* out,
+                                   MaterialSample* mats) {
+  if (n <= 0) return;
+  eval(x, y, z, n, out);
+  follow_materials(*tape_, slots_.get(), n, material_program_, material_slot_, &mats_, mats);
+}
+
+void TapeRunner::eval_material(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out,
+                               MaterialSample* mats) {
+  if (n <= 0) return;
+  eval(tape, x, y, z, n, out);
+  material_program(tape, &prog_, &slot_);
+  follow_materials(tape, slots_.get(), n, prog_, slot_, &mats_, mats);
 }
 
 }  // namespace sdfray

@@ -43,6 +43,8 @@ class BatchEvaluator {
 class TapeRunner {
  public:
   void eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out);
+  void eval_material(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out,
+                     MaterialSample* mats);
 
  private:
   struct Free {
@@ -51,6 +53,9 @@ class TapeRunner {
   std::unique_ptr<float[], Free> slots_;
   size_t capacity_ = 0;
   std::vector<uint32_t> identity_;  // 0, 1, 2, ...: every instruction, in order
+  std::vector<uint32_t> prog_;
+  std::vector<int32_t> slot_;
+  std::vector<MaterialSample> mats_;
 };
 
 }  // namespace sdfray

@@ -9,6 +9,7 @@
 
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
+#include "sdfray/eval/spatial.hpp"
 
 namespace sdfray {
 
@@ -107,6 +108,80 @@ MarchResult march(PointEvaluator& field, vec3 o, vec3 d, float tmax, const Rende
 
 namespace {
 
+// The field as the packets see it: the whole tape through one batch evaluator, or, with a
+// spatial index, each lane's cell tape (lanes that share a tape are evaluated together).
+class PacketField {
+ public:
+  PacketField(const Tape& tape, const SpatialField* spatial) : full_(tape), spatial_(spatial) {}
+
+  void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
+  void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
+    run(x, y, z, n, out, m);
+  }
+  const SpatialField* spatial() const { return spatial_; }
+  uint64_t tape_instructions = 0;  // instructions run, summed over lane groups (for --stats)
+  uint64_t groups = 0;
+
+ private:
+  static constexpr int L = BatchEvaluator::kLanes;
+  void one(uint32_t id, const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
+    ++groups;
+    if (id == 0) {
+      tape_instructions += full_tape_size();
+      if (m) full_.eval_material(x, y, z, n, out, m);
+      else full_.eval(x, y, z, n, out);
+      return;
+    }
+    const Tape& t = spatial_->tape(id);
+    tape_instructions += t.code.size();
+    if (m) runner_.eval_material(t, x, y, z, n, out, m);
+    else runner_.eval(t, x, y, z, n, out);
+  }
+  size_t full_tape_size() const { return spatial_ ? spatial_->tape(0).code.size() : 0; }
+
+  void run(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
+    if (n <= 0) return;
+    if (!spatial_) {
+      if (m) full_.eval_material(x, y, z, n, out, m);
+      else full_.eval(x, y, z, n, out);
+      return;
+    }
+    uint32_t ids[L];
+    bool same = true;
+    for (int i = 0; i < n; ++i) {
+      ids[i] = spatial_->tape_at(x[i], y[i], z[i]);
+      same = same && ids[i] == ids[0];
+    }
+    if (same) return one(ids[0], x, y, z, n, out, m);
+    // Lanes grouped by tape, in order of first appearance.
+    bool done[L] = {};
+    alignas(64) float gx[L], gy[L], gz[L], gf[L];
+    MaterialSample gm[L];
+    int lane[L];
+    for (int i = 0; i < n; ++i) {
+      if (done[i]) continue;
+      const uint32_t id = ids[i];
+      int g = 0;
+      for (int j = i; j < n; ++j)
+        if (!done[j] && ids[j] == id) {
+          done[j] = true;
+          lane[g] = j;
+          gx[g] = x[j], gy[g] = y[j], gz[g] = z[j];
+          ++g;
+        }
+      one(id, gx, gy, gz, g, gf, m ? gm : nullptr);
+      for (int k = 0; k < g; ++k) {
+        out[lane[k]] = gf[k];
+        if (m) m[lane[k]] = gm[k];
+      }
+    }
+  }
+
+  BatchEvaluator full_;
+  const SpatialField* spatial_;
+  TapeRunner runner_;
+};
+
 // The packet marcher: the same loop as march(), for up to kLanes rays at once; rays that stop
 // leave the packet, so each batch evaluation covers only live rays.
 //
@@ -114,7 +189,7 @@ namespace {
 // [0, 1] by Quilez's improved soft-shadow estimate (2018): at each step the closest approach to
 // the occluder is estimated from two consecutive distances, and the visibility is the smallest
 // k * (that distance) / (distance along the ray) seen; a hit gives 0.
-void march_packet(BatchEvaluator& be, int n, const vec3* o, const vec3* d, const float* tmax,
+void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L], omega[L], last_f[L], last_step[L];
@@ -315,7 +390,7 @@ struct Worker {
   const std::vector<const ImageF*>& images;  // per material
   CameraRays cam;
   PointEvaluator point;
-  BatchEvaluator batch;
+  PacketField batch;
   RenderStats stats;
   // Per-ray values of the last packet, for the AOVs (filled only when `record_aov`).
   struct AovSample {
@@ -328,9 +403,10 @@ struct Worker {
   bool record_aov = false, record_material = false;
   AovSample aov[BatchEvaluator::kLanes];
 
-  Worker(const Scene& sc, const Tape& tp, const std::vector<Light>& ls, const std::vector<const ImageF*>& im)
+  Worker(const Scene& sc, const Tape& tp, const std::vector<Light>& ls, const std::vector<const ImageF*>& im,
+         const SpatialField* spatial)
       : scene(sc), tape(tp), lights(ls), images(im), cam(sc.camera, sc.render.width, sc.render.height),
-        point(tp), batch(tp) {}
+        point(tp), batch(tp, spatial) {}
 
   // Linear colours of up to kLanes camera rays.
   void shade_packet(int n, const vec3* dir, vec3* colour) {
@@ -519,8 +595,24 @@ struct Worker {
   void shade_plane(int n, const vec2* q, vec3* colour) {
     constexpr int L = BatchEvaluator::kLanes;
     alignas(64) float x[L] = {}, y[L] = {}, z[L] = {}, f[L];
+    // Sign pictures: cells whose interval decides the sign need no evaluation.
+    const SpatialField* sp = batch.spatial();
+    const bool shortcut = sp && scene.render.style == Style2D::Sign && !record_aov;
+    int m = 0, lane[L];
+    for (int i = 0; i < n; ++i) {
+      const int decided = shortcut ? sp->decided_sign(q[i].x, q[i].y) : 0;
+      if (decided != 0) {
+        f[i] = static_cast<float>(decided);
+        continue;
+      }
+      lane[m] = i;
+      x[m] = q[i].x, y[m] = q[i].y, z[m] = 0.f;
+      ++m;
+    }
+    alignas(64) float fm[L];
+    batch.eval(x, y, z, m, fm);
+    for (int k = 0; k < m; ++k) f[lane[k]] = fm[k];
     for (int i = 0; i < n; ++i) x[i] = q[i].x, y[i] = q[i].y, z[i] = 0.f;
-    batch.eval(x, y, z, n, f);
     const float size = scene.view.size;
     const float pixel = size / scene.render.height;
     for (int i = 0; i < n; ++i) {
@@ -672,7 +764,27 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   threads = std::min(threads, tiles);
   std::atomic<int> next{0}, done{0};
   std::vector<std::unique_ptr<Worker>> workers;
-  for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<Worker>(scene, tape, lights, images));
+  // The spatial index of pruned tapes.
+  std::unique_ptr<SpatialField> spatial;
+  if (opts.prune && tape.code.size() > SpatialOptions{}.leaf_size) {
+    Bounds region;
+    if (scene.dim == 2) {
+      const float aspect = static_cast<float>(s.width) / s.height;
+      const vec2 half{0.5f * scene.view.size * aspect, 0.5f * scene.view.size};
+      region = Bounds::box(vec3{scene.view.center.x - half.x, scene.view.center.y - half.y, 0.f},
+                           vec3{scene.view.center.x + half.x, scene.view.center.y + half.y, 0.f});
+    } else {
+      std::vector<vec3> light_points;
+      for (const Light& l : lights)
+        if (!l.directional) light_points.push_back(l.position);
+      const Bounds field = scene.shape ? scene.shape->bounds : Bounds::everywhere();
+      region = marching_region(field, scene.camera.eye, s.max_distance, light_points);
+    }
+    if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
+      spatial = std::make_unique<SpatialField>(tape, region, scene.dim);
+  }
+  for (int i = 0; i < threads; ++i)
+    workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get()));
   auto work = [&](int id) {
     Worker& w = *workers[id];
     for (int t; (t = next.fetch_add(1)) < tiles;) {
@@ -695,6 +807,12 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.max_steps_seen = std::max(st.max_steps_seen, w->stats.max_steps_seen);
     for (int r = 0; r < 3; ++r) st.reasons[r] += w->stats.reasons[r];
     st.ended_inside += w->stats.ended_inside;
+    st.tape_instructions += w->batch.tape_instructions;
+    st.tape_groups += w->batch.groups;
+  }
+  if (spatial) {
+    st.pruned = true;
+    st.prune = spatial->stats();
   }
   st.threads = threads;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -15,6 +15,7 @@
 
 #include "sdfray/eval/batch.hpp"
 #include "sdfray/eval/point.hpp"
+#include "sdfray/eval/spatial.hpp"
 #include "sdfray/io/image.hpp"
 #include "sdfray/scene/scene.hpp"
 
@@ -67,6 +68,11 @@ struct RenderStats {
   uint64_t ended_inside = 0;        // primary rays whose last point had f < -epsilon
   double seconds = 0;
   int threads = 1;
+  // Pruning: whether a spatial index of pruned tapes was used, what it held, and the mean
+  // tape length per evaluation (instructions run per group of lanes sharing a tape).
+  bool pruned = false;
+  SpatialStats prune;
+  uint64_t tape_instructions = 0, tape_groups = 0;
 };
 
 // Arbitrary output variables: per-pixel values beside the image, for diagnosis. Each is a point
@@ -98,6 +104,9 @@ struct RenderOptions {
   int threads = 0;  // 0: all cores
   std::function<void(double)> progress;  // called with the done fraction, from one thread
   unsigned aovs = 0;  // aov_bit()s to record
+  // Trace with the tapes of a spatial index (eval/spatial.hpp): the same image, fewer
+  // instructions. false: the whole tape everywhere (`--no-prune`).
+  bool prune = true;
 };
 
 struct RenderResult {
