@@ -62,7 +62,7 @@ std::vector<CatalogCase> catalog_cases_2d() {
   c.push_back(mk("box([1, 0.5])", [](vec2 p) { return std::fabs(p.x) < 1 && std::fabs(p.y) < 0.5f; }, 1.5f, 1.f));
   c.push_back(mk("segment([-1, -0.5], [1, 0.5])", [](vec2) { return false; }, 1.5f, 1.f));
   // Catalog.
-  c.push_back(mk("rounded_box([1, 0.6], 0.1, 0.2, 0.3, 0.5)", [](vec2 p) {
+  c.push_back(mk("rounded_box([1, 0.6], [0.1, 0.2, 0.3, 0.5])", [](vec2 p) {
     float r = p.x > 0 ? (p.y > 0 ? 0.1f : 0.2f) : (p.y > 0 ? 0.3f : 0.5f);
     vec2 q{std::fabs(p.x), std::fabs(p.y)};
     if (q.x > 1 || q.y > 0.6f) return false;
@@ -146,8 +146,9 @@ std::vector<CatalogCase> catalog_cases_2d() {
   c.push_back(mk("rounded_x(1.2, 0.15)", [](vec2 p) {
     return dseg(p, {-0.6f, -0.6f}, {0.6f, 0.6f}) < 0.15f || dseg(p, {-0.6f, 0.6f}, {0.6f, -0.6f}) < 0.15f;
   }, 1.f, 1.f));
-  // polygon: not registered yet (see catalog_2d.cpp); its case, for when it is:
-  // mk("polygon([[-1, -0.8], [1, -0.6], [0.2, 0], [0.9, 0.8], [-0.7, 0.5]])", in_poly of those points, 1.3, 1.2)
+  c.push_back(mk("polygon([[-1, -0.8], [1, -0.6], [0.2, 0], [0.9, 0.8], [-0.7, 0.5]])", [](vec2 p) {
+    return in_poly({{-1, -0.8f}, {1, -0.6f}, {0.2f, 0}, {0.9f, 0.8f}, {-0.7f, 0.5f}}, p);
+  }, 1.3f, 1.2f));
   c.push_back(mk("ellipse([1, 0.5])", [](vec2 p) { return p.x * p.x + 4 * p.y * p.y < 1; }, 1.3f, 0.9f));
   c.push_back(mk("parabola(1)", [](vec2 p) { return p.y > p.x * p.x; }, 1.f, 1.f, 0, 0.5f));
   c.back().surface = [] {  // the curve well beyond the sampling region
@@ -184,6 +185,12 @@ std::vector<CatalogCase> catalog_cases_2d() {
     float s = q.x * t.x + q.y * t.y, n = q.x * e.x + q.y * e.y;
     return s >= 0 && s < wx && std::fabs(n - r) < wy;
   }, 1.2f, 1.1f));
+  c.push_back(mk("quadratic_circle()", [](vec2 p) {
+    // Each quadrant's arc: |x| + |y| + (|x| - |y|)^2 / 2 = 1.5.
+    float x = std::fabs(p.x), y = std::fabs(p.y);
+    return x + y + 0.5f * (x - y) * (x - y) < 1.5f;
+  }, 1.3f, 1.3f));
+  c.push_back(mk("hyperbola(0.5, 0.8)", [](vec2 p) { return p.x * p.x - p.y * p.y > 1 && std::fabs(p.y) < 0.8f; }, 2.f, 1.2f));
   c.push_back(mk("stairs([0.4, 0.3], 4)", [](vec2 p) {
     // under the step profile: 0 < y < 0.3 * (floor(x / 0.4) + 1) for 0 < x < 1.6
     return p.x > 0 && p.x < 1.6f && p.y > 0 && p.y < 0.3f * (std::floor(p.x / 0.4f) + 1);

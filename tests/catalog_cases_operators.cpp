@@ -2,6 +2,7 @@
 // written from the operator's geometric meaning (not from its formula).
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "catalog_cases.hpp"
 
@@ -17,10 +18,92 @@ vec3 rot_y(vec3 p, float a) {  // the point turned by -a about y (undoing a turn
   return {c * p.x - s * p.z, p.y, s * p.x + c * p.z};
 }
 constexpr float kDeg = 3.14159265f / 180.f;
+float sphere_d(vec3 p, vec3 c, float r) { return length(p - c) - r; }
+float box_d(vec3 p, vec3 b) {  // the exact distance to the box of half-size b
+  vec3 q = abs(p) - b;
+  return length(max(q, 0.f)) + std::min(std::max(q.x, std::max(q.y, q.z)), 0.f);
+}
+// The smooth minimum by each kernel's definition (in double): the quadratic polynomial; the
+// exponential -w ln(e^(-a/w) + e^(-b/w)), w = k / (4 ln 2); the root (a + b - sqrt((a - b)^2 + w^2)) / 2,
+// w = k / 2. All three lower min(a, b) by k / 4 where a = b.
+double smin_def(double a, double b, double k, const std::string& kernel) {
+  if (kernel == "exp") {
+    double w = k / (4 * std::log(2.0));
+    return -w * std::log(std::exp(-a / w) + std::exp(-b / w));
+  }
+  if (kernel == "root") {
+    double w = k / 2;
+    return 0.5 * (a + b - std::sqrt((a - b) * (a - b) + w * w));
+  }
+  double h = std::max(k - std::fabs(a - b), 0.0) / k;
+  return std::min(a, b) - h * h * k / 4;
+}
+std::string kernel_arg(const std::string& kernel) { return kernel.empty() ? "" : ", kernel: \"" + kernel + "\""; }
 
 }  // namespace
 
+static std::vector<CatalogCase> base_cases();
+
+static std::vector<CatalogCase> smooth_cases() {
+  std::vector<CatalogCase> c;
+  for (std::string kernel : {"", "exp", "root"}) {
+    const std::string kn = kernel.empty() ? "poly" : kernel;
+    if (!kernel.empty())
+      c.push_back({"smooth_union(sphere(0.4).translate([-0.3, 0, 0]), sphere(0.4).translate([0.3, 0, 0]), 0.2" + kernel_arg(kernel) + ")",
+                   [kn](vec3 p) {
+                     return smin_def(sphere_d(p, {-0.3f, 0, 0}, 0.4f), sphere_d(p, {0.3f, 0, 0}, 0.4f), 0.2, kn) < 0;
+                   },
+                   {-1, -1, -1}, {1, 1, 1}, {}});
+    c.push_back({"smooth_intersection(sphere(0.6), box([0.4, 0.4, 0.4]), 0.2" + kernel_arg(kernel) + ")",
+                 [kn](vec3 p) { return -smin_def(-sphere_d(p, {}, 0.6f), -box_d(p, vec3(0.4f)), 0.2, kn) < 0; },
+                 {-1, -1, -1}, {1, 1, 1}, {}});
+    c.push_back({"smooth_difference(box([0.5, 0.5, 0.5]), sphere(0.6), 0.2" + kernel_arg(kernel) + ")",
+                 [kn](vec3 p) { return -smin_def(-box_d(p, vec3(0.5f)), sphere_d(p, {}, 0.6f), 0.2, kn) < 0; },
+                 {-1, -1, -1}, {1, 1, 1}, {}});
+  }
+  return c;
+}
+
+static std::vector<CatalogCase> more_cases() {
+  return {
+      {"sphere(0.3).elongate([0.3, 0.2, 0.1], form: \"exact\")",
+       [](vec3 p) { return length(p - clamp(p, vec3{-0.3f, -0.2f, -0.1f}, vec3{0.3f, 0.2f, 0.1f})) < 0.3f; },
+       {-1, -1, -1}, {1, 1, 1}, {}},
+      {"circle(0.3).elongate([0.4, 0.2], form: \"exact\")",
+       [](vec3 p) { return std::hypot(p.x - std::clamp(p.x, -0.4f, 0.4f), p.y - std::clamp(p.y, -0.2f, 0.2f)) < 0.3f; },
+       {-1, -1, 0}, {1, 1, 0}, {}},
+      {"sphere(0.2).repeat([0.6, 0, 0])",
+       [](vec3 p) {
+         for (int n = -3; n <= 3; ++n)
+           if (in_sphere(p - vec3{0.6f * n, 0, 0}, 0.2f)) return true;
+         return false;
+       },
+       {-1, -0.5f, -0.5f}, {1, 0.5f, 0.5f}, {}},
+      {"circle(0.2).translate([0.15, 0.1]).repeat_mirrored([1, 0])",
+       [](vec3 p) {
+         // Copies at every whole x, the odd ones mirrored: centres (n +- 0.15, 0.1).
+         for (int n = -3; n <= 3; ++n) {
+           float cx = n + (n % 2 ? -0.15f : 0.15f);
+           if (std::hypot(p.x - cx, p.y - 0.1f) < 0.2f) return true;
+         }
+         return false;
+       },
+       {-1.5f, -0.6f, 0}, {1.5f, 0.6f, 0}, {}},
+      {"sphere(0.5).displace(p => 0.05 * sin(10 * p.x), lipschitz: 1.5)",
+       [](vec3 p) { return length(p) - 0.5f + 0.05f * std::sin(10 * p.x) < 0; }, {-1, -1, -1}, {1, 1, 1}, {}},
+  };
+}
+
 std::vector<CatalogCase> catalog_cases_operators() {
+  std::vector<CatalogCase> c = base_cases();
+  for (auto* more : {&smooth_cases, &more_cases}) {
+    std::vector<CatalogCase> m = more();
+    c.insert(c.end(), m.begin(), m.end());
+  }
+  return c;
+}
+
+static std::vector<CatalogCase> base_cases() {
   const vec3 b{0.5f, 0.3f, 0.4f};
   return {
       {"union(sphere(0.5), box([0.3, 0.3, 0.3]).translate([0.6, 0, 0]))",

@@ -35,6 +35,7 @@ using test::CatalogCase;
 
 struct CaseResult {
   std::string name, expr, signature, summary, picture;
+  bool primitive = false;
   vec3 lo, hi;
   int dim = 3;
   bool exact = false, signed_field = true;
@@ -143,6 +144,7 @@ TEST_P(Catalog, ClaimsHold) {
   res.signature = shape.kind == NodeKind::Primitive ? shape.prim->signature() : c.expr;
   res.summary = shape.kind == NodeKind::Primitive ? std::string(shape.prim->summary) : "";
   res.expr = c.expr;
+  res.primitive = shape.kind == NodeKind::Primitive;
   res.dim = dim;
   res.exact = shape.exact;
   res.lipschitz = shape.lipschitz;
@@ -332,7 +334,7 @@ class Summary : public ::testing::Environment {
     if (const char* path = std::getenv("SDFRAY_SHAPES_REPORT")) {
       nlohmann::json j = nlohmann::json::array();
       for (const CaseResult& c : r)
-        j.push_back({{"name", c.name}, {"expr", c.expr}, {"picture", c.picture}, {"signature", c.signature}, {"summary", c.summary},
+        j.push_back({{"name", c.name}, {"primitive", c.primitive}, {"expr", c.expr}, {"picture", c.picture}, {"signature", c.signature}, {"summary", c.summary},
                      {"lo", {c.lo.x, c.lo.y, c.lo.z}}, {"hi", {c.hi.x, c.hi.y, c.hi.z}}, {"dim", c.dim}, {"exact", c.exact},
                      {"lipschitz", c.lipschitz}, {"sign_points", c.sign_points}, {"sign_errors", c.sign_errors},
                      {"distance_points", c.distance_points}, {"max_distance_error", c.max_distance_error},

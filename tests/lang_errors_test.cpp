@@ -601,6 +601,30 @@ const ErrorCase kErrorCases[] = {
      "    2 | scene = r.translate([1, 0, 0]);\n"
      "      |           ^~~~~~~~~\n",
      65},
+    {"rounded_box_radii_type",
+     "scene = rounded_box([1, 0.5], 0.1);\n",
+     "bad.sdfr:1:31: error: `rounded_box` takes a vec4 corner radii as `r`, got a number: rounded_box(b: vec2, r: vec4)\n"
+     "    1 | scene = rounded_box([1, 0.5], 0.1);\n"
+     "      |                               ^~~\n",
+     65},
+    {"rounded_box_five_args",
+     "scene = rounded_box([1, 0.6], 0.1, 0.2, 0.3, 0.5);\n",
+     "bad.sdfr:1:36: error: `rounded_box` takes 2 arguments, got 5: rounded_box(b: vec2, r: vec4)\n"
+     "    1 | scene = rounded_box([1, 0.6], 0.1, 0.2, 0.3, 0.5);\n"
+     "      |                                    ^~~\n",
+     65},
+    {"smooth_bad_kernel",
+     "scene = smooth_union(sphere(1), box([1, 1, 1]), 0.5, kernel: \"cubic\");\n",
+     "bad.sdfr:1:54: error: `smooth_union`'s `kernel` must be one of \"poly\", \"exp\", \"root\", got \"cubic\"\n"
+     "    1 | scene = smooth_union(sphere(1), box([1, 1, 1]), 0.5, kernel: \"cubic\");\n"
+     "      |                                                      ^~~~~~\n",
+     65},
+    {"elongate_bad_form",
+     "scene = sphere(1).elongate([1, 0, 0], \"long\");\n",
+     "bad.sdfr:1:39: error: `.elongate`'s `form` must be one of \"clamp\", \"exact\", got \"long\"\n"
+     "    1 | scene = sphere(1).elongate([1, 0, 0], \"long\");\n"
+     "      |                                       ^~~~~~\n",
+     65},
     {"smooth_negative_k",
      "scene = smooth_union(sphere(1), box([1, 1, 1]), -1);\n",
      "bad.sdfr:1:49: error: `smooth_union`'s blend width `k` must be >= 0, got -1\n"

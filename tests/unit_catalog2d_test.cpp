@@ -53,7 +53,7 @@ float dseg(float px, float py, float ax, float ay, float bx, float by) {
 }
 
 TEST(Catalog2D, RoundedBox) {
-  const std::string e = "rounded_box([1, 0.5], 0.1, 0.2, 0.3, 0.4)";
+  const std::string e = "rounded_box([1, 0.5], [0.1, 0.2, 0.3, 0.4])";
   expect_at(e, 0, 0, -0.5f);
   expect_at(e, 2, 0, 1.f);
   expect_at(e, 1, 0, 0.f);
@@ -247,8 +247,7 @@ TEST(Catalog2D, RoundedX) {
   expect_at("rounded_x(1.2, 0.15)", 1, 1, std::sqrt(0.32f) - 0.15f);
   expect_at("rounded_x(1.2, 0.15)", 1, 0, std::sqrt(0.5f) - 0.15f);
 }
-// polygon is written but not registered yet (catalog_2d.cpp).
-TEST(Catalog2D, DISABLED_Polygon) {
+TEST(Catalog2D, Polygon) {
   const std::string t = "polygon([[0, 0], [1, 0], [0, 1]])";
   expect_at(t, 0.25f, 0.25f, -0.25f);
   expect_at(t, 1, 1, 1 / kS2);
@@ -261,6 +260,29 @@ TEST(Catalog2D, DISABLED_Polygon) {
   expect_at(q, -1, 0.3f, 0.f);
 }
 
+TEST(Catalog2D, QuadraticCircle) {
+  // The arcs pass through (+-1, 0), (0, +-1) and (0.75, 0.75); the centre's nearest points are
+  // the four axis points.
+  expect_at("quadratic_circle()", 0, 0, -1.f, 1e-4f);
+  expect_at("quadratic_circle()", 2, 0, 1.f, 1e-4f);
+  expect_at("quadratic_circle()", 0, -1, 0.f, 1e-4f);
+  expect_at("quadratic_circle()", 0.75f, 0.75f, 0.f, 1e-4f);
+  expect_at("quadratic_circle()", 1, 1, kS2 / 4, 1e-4f);
+  expect_at("quadratic_circle()", -0.5f, 0.5f, -kS2 / 4, 1e-4f);
+}
+TEST(Catalog2D, Hyperbola) {
+  // x^2 - y^2 = 1 cut to |y| < 1: vertices (+-1, 0), arc ends (+-sqrt2, +-1).
+  const std::string h = "hyperbola(0.5, 1)";
+  expect_at(h, 0, 0, 1.f, 1e-4f);
+  expect_at(h, -1, 0, 0.f, 1e-4f);
+  expect_at(h, 3, 0, -1.f, 1e-4f);   // nearest: the rays y = +-1
+  expect_at(h, 3, 2, 1.f, 1e-4f);    // above the ray
+  expect_at(h, 0, 2, kS3, 1e-4f);    // nearest: the arc's end (sqrt2, 1)
+  expect_at(h, std::sqrt(1.25f), -0.5f, 0.f, 1e-4f);
+  // On the x axis inside, between the vertex and the rays: the arc near the vertex is nearest
+  // while the radius of curvature there (1) exceeds the depth.
+  expect_at(h, 1.5f, 0, -0.5f, 1e-4f);
+}
 TEST(Catalog2D, Ellipse) {
   expect_at("ellipse([1, 0.5])", 0, 0, -0.5f, 1e-4f);
   expect_at("ellipse([1, 0.5])", 2, 0, 1.f, 1e-4f);

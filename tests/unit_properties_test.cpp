@@ -62,6 +62,34 @@ vec3 gen_point(float r) { return {gen_float(-r, r), gen_float(-r, r), gen_float(
 std::vector<float> gen_params(const PrimitiveDef& def) {
   std::vector<float> out;
   for (const ParamSpec& p : def.params) {
+    if (p.type == ParamType::Vec2List) {
+      // A simple star-shaped polygon: 3 to 9 vertices at increasing angles (each in its own
+      // sector of the turn, so no two coincide) and random radii about the origin.
+      const int n = gen_int(3, 9);
+      out.push_back(static_cast<float>(n));
+      for (int i = 0; i < n; ++i) {
+        const float an = kTau * (i + gen_float(0.1f, 0.9f)) / n, r = gen_float(0.3f, 1.2f);
+        out.push_back(r * std::cos(an));
+        out.push_back(r * std::sin(an));
+      }
+      continue;
+    }
+    // star(r, n, m): a whole number of tips and m in [2, n].
+    if (p.meaning == "number of tips") {
+      out.push_back(static_cast<float>(gen_int(3, 8)));
+      continue;
+    }
+    if (p.meaning == "inner angle, 2..n") {
+      out.push_back(gen_float(2.f, out.back()));
+      continue;
+    }
+    // cross_2d(b, r): its formula holds for b.x >= 2 b.y (registry summary).
+    if (p.meaning == "arm half-length, half-width") {
+      const float u = gen_float(0.4f, 1.2f);
+      out.push_back(u);
+      out.push_back(gen_float(0.1f, 0.5f * u));
+      continue;
+    }
     const int w = param_width(p.type);
     float lo = 0.2f, hi = 1.2f;  // sizes by default: half-sizes, radii, lengths
     if (p.meaning == "end point") lo = -1.5f, hi = 1.5f;
@@ -98,8 +126,16 @@ std::string prim_text(const PrimitiveDef& def, const std::vector<float>& params)
   s += "(";
   int k = 0;
   for (size_t i = 0; i < def.params.size(); ++i) {
-    const int w = param_width(def.params[i].type);
     if (i) s += ", ";
+    if (def.params[i].type == ParamType::Vec2List) {
+      const int n = static_cast<int>(params[k]);
+      s += "[";
+      for (int j = 0; j < n; ++j) s += (j ? ", " : "") + vec_text(&params[k + 1 + 2 * j], 2);
+      s += "]";
+      k += 1 + 2 * n;
+      continue;
+    }
+    const int w = param_width(def.params[i].type);
     s += w == 1 ? num(params[k]) : vec_text(&params[k], w);
     k += w;
   }

@@ -345,6 +345,36 @@ TEST(UnitOperators, Elongate) {
   expect_at("box([1, 1, 1]).elongate([1, 2, 3])", {0, 0, 5}, 1.f);
 }
 
+TEST(UnitOperators, ElongateExactKeepsTheInterior) {
+  const std::string s = "sphere(1).elongate([1, 1, 1], form: \"exact\")";
+  expect_at(s, {0, 0, 0}, -2.f);  // the core's depth 1 plus the radius
+  expect_at(s, {0.5f, 0, 0}, -1.5f);
+  expect_at(s, {0.5f, 0.8f, 0.2f}, -1.2f);
+  expect_at(s, {2, 0, 0}, 0.f);
+  expect_at(s, {3, 2, 1}, std::sqrt(5.f) - 1.f);
+  // The clamp form is constant over the core.
+  expect_at("sphere(1).elongate([1, 1, 1])", {0.5f, 0.8f, 0.2f}, -1.f);
+  expect_at("sphere(1).elongate([1, 1, 1], form: \"clamp\")", {0, 0, 0}, -1.f);
+  // 2D: the depth over x and y only.
+  expect_at("circle(1).elongate([1, 0.5], form: \"exact\")", {0, 0, 0}, -1.5f);
+  expect_at("circle(1).elongate([1, 0.5], form: \"exact\")", {0.2f, 0.1f, 0}, -1.4f);
+  expect_at("circle(1).elongate([1, 0.5], form: \"exact\")", {2.5f, 0, 0}, 0.5f);
+  // One axis elongated: the two forms agree (the core is flat).
+  expect_at("sphere(1).elongate([1, 0, 0], form: \"exact\")", {0.5f, 0, 0}, -1.f);
+}
+
+TEST(UnitOperators, RepeatMirrored) {
+  // Copies at every whole x, the odd ones mirrored: centres 0.15, 0.85, 2.15, -1.15, ...
+  const std::string s = "circle(0.2).translate([0.15, 0]).repeat_mirrored([1, 0])";
+  expect_at(s, {0.15f, 0, 0}, -0.2f);
+  expect_at(s, {0.85f, 0, 0}, -0.2f);
+  expect_at(s, {1.15f, 0, 0}, 0.1f);
+  expect_at(s, {2.15f, 0, 0}, -0.2f);
+  expect_at(s, {-0.85f, 0, 0}, 0.1f);
+  expect_at(s, {-1.15f, 0, 0}, -0.2f);
+  expect_at(s, {0.15f, 1, 0}, 0.8f);  // a 0 period leaves y alone
+}
+
 TEST(UnitOperators, RepeatInfinite) {
   const std::string s = "sphere(0.5).repeat([2, 0, 0])";
   expect_at(s, {0, 0, 0}, -0.5f);
@@ -488,6 +518,24 @@ TEST(UnitBooleans, SmoothIntersection) {
   expect_at("smooth_intersection(sphere(1), " + b + ", 0.5)", {0, 0, 0}, 0.f);
   expect_at("smooth_intersection(sphere(1), " + b + ", 1)", {0.25f, 0, 0}, -0.1875f);
   expect_at("smooth_intersection(sphere(1), " + b + ", 1)", {3, 0, 0}, 2.f);
+}
+
+TEST(UnitBooleans, SmoothKernels) {
+  const std::string a = "sphere(1)", b = "sphere(1).translate([2, 0, 0])";
+  auto su = [&](const std::string& kernel) {
+    return "smooth_union(" + a + ", " + b + ", 0.5" + (kernel.empty() ? "" : ", kernel: \"" + kernel + "\"") + ")";
+  };
+  // Where a = b = 0 every kernel lowers the minimum by k / 4.
+  for (const char* k : {"", "poly", "exp", "root"}) expect_at(su(k), {1, 0, 0}, -0.125f);
+  // a = -1, b = 1: the polynomial is the plain minimum there; the others have tails.
+  const double w_exp = 0.5 / (4 * std::log(2.0)), w_root = 0.25;
+  expect_at(su("poly"), {0, 0, 0}, -1.f);
+  expect_at(su("exp"), {0, 0, 0}, float(-1 - w_exp * std::log(1 + std::exp(-2 / w_exp))));
+  expect_at(su("root"), {0, 0, 0}, float(-1 + (2 - std::sqrt(4 + w_root * w_root)) / 2));
+  expect_at(su("root"), {0, 0, 0}, -1.0077822f);
+  // The mirror images.
+  expect_at("smooth_intersection(" + a + ", " + b + ", 0.5, kernel: \"exp\")", {1, 0, 0}, 0.125f);
+  expect_at("smooth_difference(" + a + ", sphere(1).translate([-2, 0, 0]), 0.5, kernel: \"root\")", {-1, 0, 0}, 0.125f);
 }
 
 TEST(UnitBooleans, SmoothDifference) {

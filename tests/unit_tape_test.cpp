@@ -276,6 +276,28 @@ TEST(UnitMaterials, OuterMaterialOverridesInner) {
   EXPECT_EQ(m.id, 3);
 }
 
+TEST(UnitMaterials, SmoothKernelsBlendMaterials) {
+  // The exponential and root kernels blend materials by the same factor as the polynomial one.
+  for (const char* kernel : {"exp", "root"}) {
+    SCOPED_TRACE(kernel);
+    Scene sc = scene_of(std::string("smooth_union(sphere(1).material(a), sphere(1).translate([2.5, 0, 0]).material(b), 1, kernel: \"") +
+                        kernel + "\")");
+    const Tape t = compile(sc);
+    PointEvaluator pe(t);
+    MaterialSample m;
+    EXPECT_NEAR(pe.eval_material({1.25f, 0, 0}, &m), 0.f, 1e-6f);  // a = b = 0.25: lowered by k / 4
+    EXPECT_NEAR(m.weight, 0.5f, 1e-6f);
+    EXPECT_EQ(m.other, m.id == 2 ? 3 : 2);
+    pe.eval_material({1.f, 0, 0}, &m);  // a = 0, b = 0.5
+    EXPECT_EQ(m.id, 2);
+    EXPECT_EQ(m.other, 3);
+    EXPECT_NEAR(m.weight, 0.25f, 1e-6f);
+    pe.eval_material({0, 0, 0}, &m);
+    EXPECT_EQ(m.id, 2);
+    EXPECT_EQ(m.weight, 0.f);
+  }
+}
+
 TEST(UnitMaterials, SmoothUnionBlendWeight) {
   // a = sphere(1), b = sphere(1) at x = 2.5, k = 1: the blend region is |a - b| < 1,
   // i.e. 0.75 < x < 1.75 on the x axis.

@@ -107,6 +107,7 @@ bool accepts(ParamType t, const Value& v) {
     case ParamType::Number: return v.is_num();
     case ParamType::Vec2: return v.is_vec(2);
     case ParamType::Vec3: return v.is_vec(3);
+    case ParamType::Vec4: return v.is_vec(4);
     case ParamType::Vec2List:
       if (v.type != VType::List) return false;
       for (const Value& e : v.list)
@@ -206,6 +207,11 @@ Value call_primitive(Evaluator& ev, const Ast& call, const std::vector<const Pri
           params.insert(params.end(), {v.x, v.y, v.z});
           break;
         }
+        case ParamType::Vec4: {
+          vec4 v = ev.want_vec4(b[i], b.locs[i], what);
+          params.insert(params.end(), {v[0], v[1], v[2], v[3]});
+          break;
+        }
         case ParamType::Vec2List: {
           const auto& pts = b[i].list;
           if (pts.empty() || pts.size() > static_cast<size_t>(kMaxListPoints))
@@ -263,15 +269,28 @@ Builtin binary_boolean(std::string name, NodeKind kind) {
   };
 }
 
+// A choice among named forms, given as a string: `kernel: "exp"`.
+int want_choice(Evaluator& ev, const Value& v, const Loc& at, const std::string& what,
+                const std::vector<std::string>& allowed) {
+  std::string list = fmt::format("\"{}\"", fmt::join(allowed, "\", \""));
+  if (v.type != VType::String) ev.fail(at, fmt::format("{} must be one of {}, got {}", what, list, type_phrase(v)));
+  for (size_t i = 0; i < allowed.size(); ++i)
+    if (v.str == allowed[i]) return static_cast<int>(i);
+  ev.fail(at, fmt::format("{} must be one of {}, got \"{}\"", what, list, v.str));
+}
+
 Builtin smooth_boolean(std::string name, NodeKind kind) {
   return [name, kind](Evaluator& ev, const Ast& call, const Args& a, const Locs& l, const Names& n) {
-    BoundArgs b = ev.bind(call, name, {"a", "b", "k"}, 3, a, l, n, name + "(a: shape, b: shape, k: number)");
+    BoundArgs b = ev.bind(call, name, {"a", "b", "k", "kernel"}, 3, a, l, n,
+                          name + "(a: shape, b: shape, k: number, kernel: \"poly\" or \"exp\" or \"root\")");
     Args shapes = {b[0], b[1]};
     auto children = want_shapes(ev, name, shapes, b.locs, 0, 2);
     float k = ev.want_number(b[2], b.locs[2], fmt::format("`{}`'s blend width `k`", name));
     if (k < 0.f) ev.fail(b.locs[2], fmt::format("`{}`'s blend width `k` must be >= 0, got {}", name, k));
+    // The order of SmoothKernel.
+    int kernel = b.has(3) ? want_choice(ev, b[3], b.locs[3], fmt::format("`{}`'s `kernel`", name), {"poly", "exp", "root"}) : 0;
     ev.count_shape();
-    return Value::of_shape(make_node(kind, std::move(children), {k}, {call.loc.line, call.loc.col}));
+    return Value::of_shape(make_node(kind, std::move(children), {k, static_cast<float>(kernel)}, {call.loc.line, call.loc.col}));
   };
 }
 
@@ -627,10 +646,13 @@ std::map<std::string, Method> make_methods() {
   m["round"] = one_number("round", NodeKind::Round, 0.f, false, "r");
   m["onion"] = one_number("onion", NodeKind::Onion, 0.f, true, "t");
   m["elongate"] = [](Evaluator& ev, const Ast& call, const Value& self, const Args& a, const Locs& l, const Names& n) {
-    BoundArgs b = ev.bind(call, ".elongate", {"h"}, 1, a, l, n, ".elongate(h: vec2 or vec3)");
+    BoundArgs b = ev.bind(call, ".elongate", {"h", "form"}, 1, a, l, n,
+                          ".elongate(h: vec2 or vec3, form: \"clamp\" or \"exact\")");
     vec3 h = want_dim_vec(ev, b[0], b.locs[0], self.shape->dim, "`.elongate`'s half-lengths", 0.f);
     if (h.x < 0 || h.y < 0 || h.z < 0) ev.fail(b.locs[0], "`.elongate`'s half-lengths must be >= 0");
-    return Value::of_shape(make_node(NodeKind::Elongate, {self.shape}, {h.x, h.y, h.z}, sl(call)));
+    // The order of ElongateForm.
+    int form = b.has(1) ? want_choice(ev, b[1], b.locs[1], "`.elongate`'s `form`", {"clamp", "exact"}) : 0;
+    return Value::of_shape(make_node(NodeKind::Elongate, {self.shape}, {h.x, h.y, h.z, static_cast<float>(form)}, sl(call)));
   };
   m["repeat"] = [](Evaluator& ev, const Ast& call, const Value& self, const Args& a, const Locs& l, const Names& n) {
     const int dim = self.shape->dim;
@@ -652,6 +674,20 @@ std::map<std::string, Method> make_methods() {
         ev.fail(b.locs[1], "`.repeat`'s count must be whole numbers >= 0 (copies on each side)");
     return Value::of_shape(make_node(NodeKind::RepeatLimited, {self.shape},
                                      {period.x, period.y, period.z, count.x, count.y, count.z}, sl(call)));
+  };
+  m["repeat_mirrored"] = [](Evaluator& ev, const Ast& call, const Value& self, const Args& a, const Locs& l, const Names& n) {
+    const int dim = self.shape->dim;
+    BoundArgs b = ev.bind(call, ".repeat_mirrored", {"period"}, 1, a, l, n, ".repeat_mirrored(period: number or vector)");
+    vec3 period;
+    if (b[0].is_num()) {
+      float v = ev.want_number(b[0], b.locs[0], "`.repeat_mirrored`'s period");
+      period = dim == 2 ? vec3{v, v, 0.f} : vec3{v, v, v};
+    } else {
+      period = want_dim_vec(ev, b[0], b.locs[0], dim, "`.repeat_mirrored`'s period", 0.f);
+    }
+    if (period.x < 0 || period.y < 0 || period.z < 0)
+      ev.fail(b.locs[0], "`.repeat_mirrored`'s period must be >= 0 (0: no repetition)");
+    return Value::of_shape(make_node(NodeKind::Repeat, {self.shape}, {period.x, period.y, period.z, 1.f}, sl(call)));
   };
   m["repeat_polar"] = [](Evaluator& ev, const Ast& call, const Value& self, const Args& a, const Locs& l, const Names& n) {
     BoundArgs b = ev.bind(call, ".repeat_polar", {"n"}, 1, a, l, n, ".repeat_polar(n: number)");

@@ -125,6 +125,18 @@ vec2 Evaluator::want_vec2(const Value& v, const Loc& at, const std::string& what
   return r;
 }
 
+vec4 Evaluator::want_vec4(const Value& v, const Loc& at, const std::string& what) const {
+  if (!v.is_vec(4)) fail(at, fmt::format("{} must be a vec4, got {}", what, type_phrase(v)));
+  vec4 r;
+  for (int i = 0; i < 4; ++i) {
+    if (v.nums[i].symbolic())
+      fail(at, fmt::format("{} must be a constant; it cannot depend on the point of a `=>` function", what));
+    if (!std::isfinite(v.nums[i].v)) fail(at, fmt::format("{} must be finite", what));
+    r[i] = v.nums[i].v;
+  }
+  return r;
+}
+
 BoundArgs Evaluator::bind(const Ast& call, std::string_view fname,
                           const std::vector<std::string>& params, size_t required,
                           const std::vector<Value>& args, const std::vector<Loc>& locs,

@@ -96,6 +96,7 @@ class Evaluator {
   float want_number(const Value& v, const Loc& at, const std::string& what) const;
   vec3 want_vec3(const Value& v, const Loc& at, const std::string& what) const;
   vec2 want_vec2(const Value& v, const Loc& at, const std::string& what) const;
+  vec4 want_vec4(const Value& v, const Loc& at, const std::string& what) const;
   BoundArgs bind(const Ast& call, std::string_view fname, const std::vector<std::string>& params,
                  size_t required, const std::vector<Value>& args, const std::vector<Loc>& locs,
                  const std::vector<std::string>& names, const std::string& signature) const;

@@ -215,6 +215,12 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
       s->exact = child_exact;
       if (lc >= 0.f) s->lipschitz = std::max(lc, 1.f);
       break;
+    case NodeKind::Elongate:
+      // The exact form's two terms never vary together: in the core only the depth (slope 1),
+      // outside it only the child's field.
+      if (s->params.size() > 3 && s->params[3] == float(ElongateForm::Exact) && lc >= 0.f)
+        s->lipschitz = std::max(lc, 1.f);
+      break;
     case NodeKind::ScaleAxes:
       // f(p / s) * min(s): its gradient is grad f scaled per axis by min(s) / s_i <= 1, so the
       // child's bound holds; the field is a bound (it under-estimates along the longer axes).
@@ -305,6 +311,10 @@ struct ExprEval {
   }
 };
 
+SmoothKernel kernel_of(const Shape& s) {
+  return s.params.size() > 1 ? static_cast<SmoothKernel>(static_cast<int>(s.params[1])) : SmoothKernel::Poly;
+}
+
 template <class T>
 vec<3, T> v3(const float* a) {
   return {T(a[0]), T(a[1]), T(a[2])};
@@ -318,6 +328,28 @@ T round_half_up(const T& x) {
 }
 
 }  // namespace
+
+template <class T>
+T smooth_min_kernel(const T& a, const T& b, float k, SmoothKernel kernel) {
+  T poly = smooth_min(a, b, T(k));
+  if (kernel == SmoothKernel::Poly || !(k > 0.f)) return poly;
+  T m = min(a, b), x = abs(a - b), v;
+  if (kernel == SmoothKernel::Exp) {
+    // -w ln(e^(-a/w) + e^(-b/w)) = min(a, b) - w ln(1 + e^(-|a - b|/w)), w = k / (4 ln 2).
+    const float w = k / (4.f * 0.69314718f);
+    v = m - T(w) * log(T(1.f) + exp(x * T(-1.f / w)));
+  } else {
+    // (a + b - sqrt((a - b)^2 + w^2)) / 2 = min(a, b) + (|a - b| - sqrt((a - b)^2 + w^2)) / 2, w = k / 2.
+    const float w = 0.5f * k;
+    v = m + (x - sqrt(x * x + T(w * w))) * T(0.5f);
+  }
+  // The value is v; the polynomial blend carries the material weights.
+  return poly + (v - poly);
+}
+
+template float smooth_min_kernel<float>(const float&, const float&, float, SmoothKernel);
+template Dual smooth_min_kernel<Dual>(const Dual&, const Dual&, float, SmoothKernel);
+template Sym smooth_min_kernel<Sym>(const Sym&, const Sym&, float, SmoothKernel);
 
 namespace {
 
@@ -352,18 +384,18 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
     }
     case NodeKind::SmoothUnion: {
       T d = sub(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min(d, sub(*ch[i], p), T(a[0]));
+      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min_kernel(d, sub(*ch[i], p), a[0], kernel_of(s));
       return d;
     }
     case NodeKind::SmoothIntersection: {
       T d = sub(*ch[0], p);
       for (size_t i = 1; i < ch.size(); ++i)
-        d = -smooth_min(-d, -sub(*ch[i], p), T(a[0]));
+        d = -smooth_min_kernel(-d, -sub(*ch[i], p), a[0], kernel_of(s));
       return d;
     }
     case NodeKind::SmoothDifference: {
       T d = sub(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min(-d, sub(*ch[i], p), T(a[0]));
+      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min_kernel(-d, sub(*ch[i], p), a[0], kernel_of(s));
       return d;
     }
     case NodeKind::Translate:
@@ -409,16 +441,24 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
       return abs(sub(*ch[0], p)) - T(a[0]);
     case NodeKind::Elongate: {
       vec<3, T> h = v3<T>(a);
-      return sub(*ch[0], p - clamp(p, -h, h));
+      vec<3, T> q = p - clamp(p, -h, h);
+      if (s.params.size() < 4 || a[3] != float(ElongateForm::Exact)) return sub(*ch[0], q);
+      // Within the core (every |p_i| < h_i) q is 0: add the (negative) depth into the core.
+      vec<3, T> e = abs(p) - h;
+      T depth = s.dim == 2 ? max(e.x, e.y) : max(e.x, max(e.y, e.z));
+      return sub(*ch[0], q) + min(depth, zero);
     }
     case NodeKind::Repeat:
     case NodeKind::RepeatLimited: {
+      const bool mirrored = s.kind == NodeKind::Repeat && s.params.size() > 3 && a[3] != 0.f;
       vec<3, T> q = p;
       for (int i = 0; i < 3; ++i) {
         if (a[i] == 0.f) continue;
         T cell = round_half_up(p[i] * T(1.f / a[i]));
         if (s.kind == NodeKind::RepeatLimited) cell = clamp(cell, T(-a[3 + i]), T(a[3 + i]));
         q[i] = p[i] - T(a[i]) * cell;
+        // Odd cells see the child mirrored, so neighbours meet face to face.
+        if (mirrored) q[i] = q[i] * (T(1.f) - T(2.f) * abs(mod(cell, T(2.f))));
       }
       return sub(*ch[0], q);
     }

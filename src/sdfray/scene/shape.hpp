@@ -33,9 +33,9 @@ enum class NodeKind {
   Intersection,
   Difference,
   Xor,
-  SmoothUnion,         // params: k
-  SmoothIntersection,  // params: k
-  SmoothDifference,    // params: k
+  SmoothUnion,         // params: k, kernel (SmoothKernel; absent: polynomial)
+  SmoothIntersection,  // params: k, kernel
+  SmoothDifference,    // params: k, kernel
   Translate,           // params: t (3)
   Transform,           // params: 3x3 object_from_world, row-major (rotations)
   Scale,               // params: s (uniform)
@@ -46,8 +46,8 @@ enum class NodeKind {
   Bend,                // params: k
   Round,               // params: r
   Onion,               // params: t
-  Elongate,            // params: h (3)
-  Repeat,              // params: period (3); 0 leaves an axis alone
+  Elongate,            // params: h (3), form (ElongateForm; absent: clamp)
+  Repeat,              // params: period (3), mirrored (1: every other cell mirrored; absent: 0)
   RepeatLimited,       // params: period (3), count (3)
   RepeatPolar,         // params: n
   Extrude,             // params: h
@@ -57,6 +57,18 @@ enum class NodeKind {
   Warp,                // expr[0..2]: the new point
   Displace,            // expr[0]: added to the distance
 };
+
+// The smooth booleans' kernels, each scaled so that where a = b it lowers min(a, b) by k / 4.
+enum class SmoothKernel { Poly = 0, Exp = 1, Root = 2 };
+// Elongation: Clamp evaluates the child at p - clamp(p, -h, h) (constant inside the stretched
+// core); Exact adds the depth into that core, min(max_i(|p_i| - h_i), 0), at max(|p| - h, 0)
+// folded back onto p's side, which keeps the interior distance right.
+enum class ElongateForm { Clamp = 0, Exact = 1 };
+
+// The smooth minimum of a and b by kernel (poly: smooth_min; the others over plain ops, carried
+// by a SmoothMin of width k so that material blending follows the same factor).
+template <class T>
+T smooth_min_kernel(const T& a, const T& b, float k, SmoothKernel kernel);
 
 struct Shape;
 using ShapePtr = std::shared_ptr<const Shape>;

@@ -26,10 +26,9 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
   using P = ParamType;
   std::vector<PrimitiveDef> c = {
       {"rounded_box", 2,
-       {{"b", P::Vec2, "half-size"}, {"r0", P::Number, "radius of the corner x>0, y>0"},
-        {"r1", P::Number, "radius of the corner x>0, y<0"}, {"r2", P::Number, "radius of the corner x<0, y>0"},
-        {"r3", P::Number, "radius of the corner x<0, y<0"}},
-       true, 1.f, "rectangle of half-size b with four corner radii", SDFRAY_PRIM(d2::RoundedBox2),
+       {{"b", P::Vec2, "half-size"},
+        {"r", P::Vec4, "corner radii"}},
+       true, 1.f, "rectangle of half-size b, corner radii r = (x>0 y>0, x>0 y<0, x<0 y>0, x<0 y<0)", SDFRAY_PRIM(d2::RoundedBox2),
        [](const float* a) { return c2d(a[0], a[1]); }},
       {"chamfer_box", 2, {{"b", P::Vec2, "half-size"}, {"chamfer", P::Number, "corner cut"}}, true, 1.f,
        "rectangle of half-size b with 45-degree chamfered corners", SDFRAY_PRIM(d2::ChamferBox),
@@ -114,7 +113,7 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
       {"heart", 2, {}, true, 1.f, "heart with its tip at the origin", SDFRAY_PRIM(d2::Heart),
        [](const float*) { return box2({-0.62f, 0.f}, {0.62f, 1.11f}); }},
       {"cross_2d", 2, {{"b", P::Vec2, "arm half-length, half-width"}, {"r", P::Number, "inward offset"}}, false,
-       1.f, "plus-shaped cross; exact at r = 0, a bound otherwise", SDFRAY_PRIM(d2::Cross2),
+       1.f, "plus-shaped cross (for b.x >= 2 b.y); exact at r = 0, a bound otherwise", SDFRAY_PRIM(d2::Cross2),
        [](const float* a) { float m = std::fmax(a[0], a[1]); return c2d(m, m); }},
       {"rounded_x", 2, {{"w", P::Number, "width"}, {"r", P::Number, "thickness"}}, false, 1.f,
        "X of diagonal segments to (+-w/2, +-w/2), thickened by r; exact outside, a bound inside", SDFRAY_PRIM(d2::RoundedX),
@@ -153,10 +152,16 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
          float n = std::fmin(std::fmax(std::nearbyint(a[2]), 1.f), 64.f);
          return box2({0.f, 0.f}, {n * a[0], n * a[1]});
        }},
+      {"quadratic_circle", 2, {}, true, 1.f,
+       "circle of radius about 1 made of four parabolic arcs through (+-1, 0), (0, +-1)",
+       SDFRAY_PRIM(d2::QuadraticCircle), [](const float*) { return c2d(1.f, 1.f); }},
+      {"hyperbola", 2, {{"k", P::Number, "xy = k in the frame turned by 45 degrees"}, {"he", P::Number, "half-height"}},
+       true, 1.f, "region beyond the branches of x^2 - y^2 = 2k, cut to |y| < he", SDFRAY_PRIM(d2::Hyperbola),
+       [](const float* a) { return Bounds::box({-Bounds::kInf, -a[1], 0}, {Bounds::kInf, a[1], 0}); }},
+      {"polygon", 2, {{"v", P::Vec2List, "vertices"}}, true, 1.f,
+       "simple polygon of vertices v, in either winding", SDFRAY_PRIM(d2::Polygon),
+       [](const float* a) { return hull_pts(a + 1, static_cast<int>(a[0])); }},
   };
-  // polygon(v: list of vec2) is written (d2::Polygon) and tested, but is not registered yet:
-  // tests/unit_properties_test.cpp generates parameters without list support (param_width -1)
-  // and would read past an empty parameter array.
   defs.insert(defs.end(), c.begin(), c.end());
 }
 

@@ -71,7 +71,7 @@ T edge_top(vec<2, T> p, float r, float t) {
 namespace d2 {
 using namespace c2;
 
-// rounded_box(b, r0, r1, r2, r3): corner radii (x>0,y>0), (x>0,y<0), (x<0,y>0), (x<0,y<0).
+// rounded_box(b, r): corner radii r = (x>0 y>0, x>0 y<0, x<0 y>0, x<0 y<0).
 struct RoundedBox2 {
   template <class T>
   static T f(const vec<3, T>& p3, const float* a) {
@@ -639,6 +639,59 @@ struct Horseshoe {
     T arc = less_equal(S, T(0.f));
     vec<2, T> q{select(arc, -l, S) - T(wx), abs(select(arc, l, N) - T(r)) - T(wy)};
     return length(max(q, T(0.f))) + min(max(q.x, q.y), T(0.f));
+  }
+};
+
+// quadratic_circle(): a circle of radius about 1 made of four parabolic arcs, one per
+// quadrant, meeting with common tangents at (+-1, 0) and (0, +-1). In the frame of the
+// diagonal, s = (x - y) / sqrt2 and n = (x + y) / sqrt2, the first quadrant's arc is
+// n = (1.5 - s^2) / sqrt2 for |s| <= 1 / sqrt2. After folding into 0 <= y <= x the nearest
+// point is on that arc with s in [0, 1 / sqrt2]: the parabola's foot, clamped.
+struct QuadraticCircle {
+  template <class T>
+  static T f(const vec<3, T>& p3, const float*) {
+    const float is2 = 0.70710678f, k = is2, n0 = 1.5f * is2;
+    vec<2, T> q = abs(xy(p3));
+    T sx = max(q.x, q.y), sy = min(q.x, q.y);
+    T s = (sx - sy) * T(is2), n = (sx + sy) * T(is2);
+    // In (s, n0 - n) the arc is the parabola y = k x^2.
+    T x = min(parabola_foot(s, T(n0) - n, k), T(is2));
+    vec<2, T> w{s - x, T(n0) - n - T(k) * x * x};
+    return length(w) * sign(-w.y);
+  }
+};
+
+// hyperbola(k, he): the region beyond the two branches of x^2 - y^2 = 2k (k > 0; the branches
+// xy = k of the frame turned by 45 degrees), cut to |y| < he: its boundary is the branches'
+// arcs for |y| <= he and the rays y = +-he beyond their ends. The arc's nearest point, in the
+// turned frame (X, Y) = ((x - y), (x + y)) / sqrt2, is (t, k / t) with t a root of
+// t^4 - X t^3 + k Y t - k^2 = 0 (the squared distance's stationary points); after folding into
+// y >= 0, t lies in [t_he, sqrt k] (t_he: the end at y = he), where the squared distance has a
+// single minimum: bisection on the sign of that quartic, then one Newton step.
+struct Hyperbola {
+  template <class T>
+  static T f(const vec<3, T>& p3, const float* a) {
+    const float k = a[0], he = a[1], is2 = 0.70710678f;
+    const float t_he = std::sqrt(0.5f * he * he + k) - he * is2, t_0 = std::sqrt(k);
+    const float x_end = std::sqrt(2.f * k + he * he);
+    vec<2, T> p = abs(xy(p3));
+    T X = (p.x - p.y) * T(is2), Y = (p.x + p.y) * T(is2);
+    auto g = [&](const T& t) { return ((t - X) * t * t) * t + (T(k) * Y) * t - T(k * k); };
+    T lo(t_he), hi(t_0);
+    for (int i = 0; i < 22; ++i) {
+      T mid = (lo + hi) * T(0.5f);
+      T right = less(g(mid), T(0.f));
+      lo = select(right, mid, lo);
+      hi = select(right, hi, mid);
+    }
+    T t = (lo + hi) * T(0.5f);
+    T dg = ((T(4.f) * t - T(3.f) * X) * t) * t + T(k) * Y;
+    T tn = t - g(t) / select(less(T(1e-6f), abs(dg)), dg, T(1.f));
+    t = clamp(select(less(T(1e-6f), abs(dg)), tn, t), T(t_he), T(t_0));
+    T d_arc = length(vec<2, T>{X - t, Y - T(k) / t});
+    T d_ray = length(vec<2, T>{max(T(x_end) - p.x, T(0.f)), p.y - T(he)});
+    T in = less(T(2.f * k), p.x * p.x - p.y * p.y) * less(p.y, T(he));
+    return min(d_arc, d_ray) * (T(1.f) - T(2.f) * in);
   }
 };
 

@@ -9,6 +9,7 @@ int param_width(ParamType t) {
     case ParamType::Number: return 1;
     case ParamType::Vec2: return 2;
     case ParamType::Vec3: return 3;
+    case ParamType::Vec4: return 4;
     case ParamType::Vec2List: return -1;
   }
   return 1;
@@ -19,6 +20,7 @@ std::string_view param_type_name(ParamType t) {
     case ParamType::Number: return "number";
     case ParamType::Vec2: return "vec2";
     case ParamType::Vec3: return "vec3";
+    case ParamType::Vec4: return "vec4";
     case ParamType::Vec2List: return "list of vec2";
   }
   return "?";

@@ -15,7 +15,7 @@
 namespace sdfray {
 
 // Vec2List: a list of points (`polygon`), flattened as its count followed by the coordinates.
-enum class ParamType { Number, Vec2, Vec3, Vec2List };
+enum class ParamType { Number, Vec2, Vec3, Vec4, Vec2List };
 constexpr int kMaxListPoints = 1024;
 int param_width(ParamType t);  // floats taken; Vec2List: -1 (variable)
 std::string_view param_type_name(ParamType t);
@@ -25,7 +25,7 @@ struct ParamSpec {
   ParamType type;
   std::string_view meaning;     // "half-size", "radius"...
   bool has_default = false;
-  float default_value[3] = {0, 0, 0};
+  float default_value[4] = {0, 0, 0, 0};
 };
 
 template <class T>
