@@ -191,6 +191,11 @@ std::vector<CatalogCase> catalog_cases_2d() {
     return x + y + 0.5f * (x - y) * (x - y) < 1.5f;
   }, 1.3f, 1.3f));
   c.push_back(mk("hyperbola(0.5, 0.8)", [](vec2 p) { return p.x * p.x - p.y * p.y > 1 && std::fabs(p.y) < 0.8f; }, 2.f, 1.2f));
+  c.push_back(mk("cool_s()", [](vec2 p) {
+    // The silhouette: a hexagon 0.8 wide with peaks at (0, +-1), notched at (+-0.2, 0).
+    return in_poly({{0, 1}, {-0.4f, 0.6f}, {-0.4f, 0.2f}, {-0.2f, 0}, {-0.4f, -0.2f}, {-0.4f, -0.6f}, {0, -1},
+                    {0.4f, -0.6f}, {0.4f, -0.2f}, {0.2f, 0}, {0.4f, 0.2f}, {0.4f, 0.6f}}, p);
+  }, 0.8f, 1.3f));
   c.push_back(mk("stairs([0.4, 0.3], 4)", [](vec2 p) {
     // under the step profile: 0 < y < 0.3 * (floor(x / 0.4) + 1) for 0 < x < 1.6
     return p.x > 0 && p.x < 1.6f && p.y > 0 && p.y < 0.3f * (std::floor(p.x / 0.4f) + 1);

@@ -57,14 +57,25 @@ std::vector<CaseResult>& results() {
 // The shape's picture for docs/shapes.md, rendered at 160 x 120 and compared with the stored
 // one (the pictures double as golden images: mean difference <= 0.5 levels, at most 0.5 % of
 // the channels off by more than 16). SDFRAY_UPDATE_GOLDEN=1 writes them instead.
+// The name: the expression's letters and digits, cut at 48 characters; a cut name ends in
+// the expression's FNV-1a hash, so that long expressions differing late (a kernel) stay apart.
 std::string picture_name(const CatalogCase& c) {
   std::string s;
+  bool cut = false;
   for (char ch : c.expr) {
     if (std::isalnum(static_cast<unsigned char>(ch))) s += ch;
     else if (!s.empty() && s.back() != '_') s += '_';
-    if (s.size() > 48) break;
+    if (s.size() > 48) {
+      cut = true;
+      break;
+    }
   }
   while (!s.empty() && s.back() == '_') s.pop_back();
+  if (cut) {
+    uint32_t h = 2166136261u;
+    for (char ch : c.expr) h = (h ^ static_cast<unsigned char>(ch)) * 16777619u;
+    s += fmt::format("_{:08x}", h);
+  }
   return s;
 }
 

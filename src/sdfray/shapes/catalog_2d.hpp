@@ -735,6 +735,33 @@ struct Stairs {
   }
 };
 
+// cool_s(): the "Cool S" of the school-book drawing, 0.8 wide and 2 high: columns at
+// x = -0.4, 0, 0.4 with vertical strokes for 0.2 <= |y| <= 0.6, peaks at (0, +-1), the
+// diagonals of the middle band and the two notches at (+-0.2, 0). The sign is the outline's
+// (a twelve-sided polygon); the distance is to the outline and to the six inner strokes (the
+// middle columns, the caps' inner slopes and the tails' inner edges), so they draw as zero lines.
+struct CoolS {
+  template <class T>
+  static T f(const vec<3, T>& p3, const float*) {
+    const float u = 0.4f;
+    const vec2 outline[12] = {{0.f, 2.5f * u},  {-u, 1.5f * u},  {-u, 0.5f * u}, {-0.5f * u, 0.f},
+                              {-u, -0.5f * u},  {-u, -1.5f * u}, {0.f, -2.5f * u}, {u, -1.5f * u},
+                              {u, -0.5f * u},   {0.5f * u, 0.f}, {u, 0.5f * u},  {u, 1.5f * u}};
+    const vec2 inner[6][2] = {{{0.f, 0.5f * u}, {0.f, 1.5f * u}},         {{0.f, -1.5f * u}, {0.f, -0.5f * u}},
+                              {{0.f, 1.5f * u}, {0.5f * u, 2.f * u}},     {{0.f, -1.5f * u}, {-0.5f * u, -2.f * u}},
+                              {{0.f, 0.5f * u}, {0.5f * u, 0.f}},         {{0.f, -0.5f * u}, {-0.5f * u, 0.f}}};
+    vec<2, T> p = xy(p3);
+    T d = polygon_sd(p, outline, 12);
+    T di = dot2(p - cv<T>(inner[0][0]));
+    for (const auto& sg : inner) {
+      vec2 e = sg[1] - sg[0];
+      vec<2, T> w = p - cv<T>(sg[0]), et = cv<T>(e);
+      di = min(di, dot2(w - et * clamp(dot(w, et) * T(1.f / dot(e, e)), T(0.f), T(1.f))));
+    }
+    return sign(d) * min(abs(d), sqrt(di));
+  }
+};
+
 }  // namespace d2
 
 }  // namespace sdfray::prim
