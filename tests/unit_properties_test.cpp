@@ -90,6 +90,12 @@ std::vector<float> gen_params(const PrimitiveDef& def) {
       out.push_back(gen_float(0.1f, 0.5f * u));
       continue;
     }
+    // oriented_vesica(a, b, w): narrower than long (w below half the tip distance).
+    if (def.name == "oriented_vesica" && p.name == "w") {
+      const float r = 0.5f * std::hypot(out[2] - out[0], out[3] - out[1]);
+      out.push_back(gen_float(0.05f, 0.9f) * r);
+      continue;
+    }
     const int w = param_width(p.type);
     float lo = 0.2f, hi = 1.2f;  // sizes by default: half-sizes, radii, lengths
     if (p.meaning == "end point") lo = -1.5f, hi = 1.5f;
