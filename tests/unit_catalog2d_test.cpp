@@ -275,9 +275,9 @@ TEST(Catalog2D, Hyperbola) {
   const std::string h = "hyperbola(0.5, 1)";
   expect_at(h, 0, 0, 1.f, 1e-4f);
   expect_at(h, -1, 0, 0.f, 1e-4f);
-  expect_at(h, 3, 0, -1.f, 1e-4f);   // nearest: the rays y = +-1
-  expect_at(h, 3, 2, 1.f, 1e-4f);    // above the ray
-  expect_at(h, 0, 2, kS3, 1e-4f);    // nearest: the arc's end (sqrt2, 1)
+  expect_at(h, 3, 0, -1.f, 1e-4f);  // nearest: the rays y = +-1
+  expect_at(h, 3, 2, 1.f, 1e-4f);   // above the ray
+  expect_at(h, 0, 2, kS3, 1e-4f);   // nearest: the arc's end (sqrt2, 1)
   expect_at(h, std::sqrt(1.25f), -0.5f, 0.f, 1e-4f);
   // On the x axis inside, between the vertex and the rays: the arc near the vertex is nearest
   // while the radius of curvature there (1) exceeds the depth.
@@ -286,13 +286,13 @@ TEST(Catalog2D, Hyperbola) {
 TEST(Catalog2D, CoolS) {
   // The middle band: nearest are the inner diagonals x + y = 0.2 and x + y = -0.2.
   expect_at("cool_s()", 0, 0, -0.2f / kS2);
-  expect_at("cool_s()", 0, 1.2f, 0.2f);             // above the peak (0, 1)
-  expect_at("cool_s()", 0.6f, 0, 0.2f * kS2);       // beside the notch: the corner (0.4, 0.2)
-  expect_at("cool_s()", -0.2f, 0.4f, -0.2f);        // the upper-left column, between x = -0.4 and 0
-  expect_at("cool_s()", 0.2f, 0.4f, -0.2f);         // the upper-right tail
-  expect_at("cool_s()", 0, 0.4f, 0.f);              // on the middle stroke
-  expect_at("cool_s()", 0.2f, 0, 0.f);              // the notch's apex
-  expect_at("cool_s()", -0.2f, -0.4f, -0.2f);       // the point symmetry
+  expect_at("cool_s()", 0, 1.2f, 0.2f);        // above the peak (0, 1)
+  expect_at("cool_s()", 0.6f, 0, 0.2f * kS2);  // beside the notch: the corner (0.4, 0.2)
+  expect_at("cool_s()", -0.2f, 0.4f, -0.2f);   // the upper-left column, between x = -0.4 and 0
+  expect_at("cool_s()", 0.2f, 0.4f, -0.2f);    // the upper-right tail
+  expect_at("cool_s()", 0, 0.4f, 0.f);         // on the middle stroke
+  expect_at("cool_s()", 0.2f, 0, 0.f);         // the notch's apex
+  expect_at("cool_s()", -0.2f, -0.4f, -0.2f);  // the point symmetry
 }
 TEST(Catalog2D, Ellipse) {
   expect_at("ellipse([1, 0.5])", 0, 0, -0.5f, 1e-4f);

@@ -523,7 +523,8 @@ TEST(UnitBooleans, SmoothIntersection) {
 TEST(UnitBooleans, SmoothKernels) {
   const std::string a = "sphere(1)", b = "sphere(1).translate([2, 0, 0])";
   auto su = [&](const std::string& kernel) {
-    return "smooth_union(" + a + ", " + b + ", 0.5" + (kernel.empty() ? "" : ", kernel: \"" + kernel + "\"") + ")";
+    return "smooth_union(" + a + ", " + b + ", 0.5" +
+           (kernel.empty() ? "" : ", kernel: \"" + kernel + "\"") + ")";
   };
   // Where a = b = 0 every kernel lowers the minimum by k / 4.
   for (const char* k : {"", "poly", "exp", "root"}) expect_at(su(k), {1, 0, 0}, -0.125f);
@@ -535,7 +536,8 @@ TEST(UnitBooleans, SmoothKernels) {
   expect_at(su("root"), {0, 0, 0}, -1.0077822f);
   // The mirror images.
   expect_at("smooth_intersection(" + a + ", " + b + ", 0.5, kernel: \"exp\")", {1, 0, 0}, 0.125f);
-  expect_at("smooth_difference(" + a + ", sphere(1).translate([-2, 0, 0]), 0.5, kernel: \"root\")", {-1, 0, 0}, 0.125f);
+  expect_at("smooth_difference(" + a + ", sphere(1).translate([-2, 0, 0]), 0.5, kernel: \"root\")",
+            {-1, 0, 0}, 0.125f);
 }
 
 TEST(UnitBooleans, SmoothDifference) {

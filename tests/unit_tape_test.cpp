@@ -280,7 +280,8 @@ TEST(UnitMaterials, SmoothKernelsBlendMaterials) {
   // The exponential and root kernels blend materials by the same factor as the polynomial one.
   for (const char* kernel : {"exp", "root"}) {
     SCOPED_TRACE(kernel);
-    Scene sc = scene_of(std::string("smooth_union(sphere(1).material(a), sphere(1).translate([2.5, 0, 0]).material(b), 1, kernel: \"") +
+    Scene sc = scene_of(std::string("smooth_union(sphere(1).material(a), sphere(1).translate([2.5, "
+                                    "0, 0]).material(b), 1, kernel: \"") +
                         kernel + "\")");
     const Tape t = compile(sc);
     PointEvaluator pe(t);

@@ -312,7 +312,8 @@ struct ExprEval {
 };
 
 SmoothKernel kernel_of(const Shape& s) {
-  return s.params.size() > 1 ? static_cast<SmoothKernel>(static_cast<int>(s.params[1])) : SmoothKernel::Poly;
+  return s.params.size() > 1 ? static_cast<SmoothKernel>(static_cast<int>(s.params[1]))
+                             : SmoothKernel::Poly;
 }
 
 template <class T>
@@ -339,7 +340,8 @@ T smooth_min_kernel(const T& a, const T& b, float k, SmoothKernel kernel) {
     const float w = k / (4.f * 0.69314718f);
     v = m - T(w) * log(T(1.f) + exp(x * T(-1.f / w)));
   } else {
-    // (a + b - sqrt((a - b)^2 + w^2)) / 2 = min(a, b) + (|a - b| - sqrt((a - b)^2 + w^2)) / 2, w = k / 2.
+    // (a + b - sqrt((a - b)^2 + w^2)) / 2 = min(a, b) + (|a - b| - sqrt((a - b)^2 + w^2)) / 2,
+    // w = k / 2.
     const float w = 0.5f * k;
     v = m + (x - sqrt(x * x + T(w * w))) * T(0.5f);
   }
@@ -384,7 +386,8 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
     }
     case NodeKind::SmoothUnion: {
       T d = sub(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = smooth_min_kernel(d, sub(*ch[i], p), a[0], kernel_of(s));
+      for (size_t i = 1; i < ch.size(); ++i)
+        d = smooth_min_kernel(d, sub(*ch[i], p), a[0], kernel_of(s));
       return d;
     }
     case NodeKind::SmoothIntersection: {
@@ -395,7 +398,8 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
     }
     case NodeKind::SmoothDifference: {
       T d = sub(*ch[0], p);
-      for (size_t i = 1; i < ch.size(); ++i) d = -smooth_min_kernel(-d, sub(*ch[i], p), a[0], kernel_of(s));
+      for (size_t i = 1; i < ch.size(); ++i)
+        d = -smooth_min_kernel(-d, sub(*ch[i], p), a[0], kernel_of(s));
       return d;
     }
     case NodeKind::Translate:

@@ -155,7 +155,7 @@ void append_catalog_primitives_2d(std::vector<PrimitiveDef>& defs) {
       {"quadratic_circle", 2, {}, true, 1.f,
        "circle of radius about 1 made of four parabolic arcs through (+-1, 0), (0, +-1)",
        SDFRAY_PRIM(d2::QuadraticCircle), [](const float*) { return c2d(1.f, 1.f); }},
-      {"hyperbola", 2, {{"k", P::Number, "xy = k in the frame turned by 45 degrees"}, {"he", P::Number, "half-height"}},
+      {"hyperbola", 2, {{"k", P::Number, "branch constant"}, {"he", P::Number, "half-height"}},
        true, 1.f, "region beyond the branches of x^2 - y^2 = 2k, cut to |y| < he", SDFRAY_PRIM(d2::Hyperbola),
        [](const float* a) { return Bounds::box({-Bounds::kInf, -a[1], 0}, {Bounds::kInf, a[1], 0}); }},
       {"cool_s", 2, {}, false, 1.f,

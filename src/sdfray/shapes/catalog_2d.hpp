@@ -744,12 +744,13 @@ struct CoolS {
   template <class T>
   static T f(const vec<3, T>& p3, const float*) {
     const float u = 0.4f;
-    const vec2 outline[12] = {{0.f, 2.5f * u},  {-u, 1.5f * u},  {-u, 0.5f * u}, {-0.5f * u, 0.f},
-                              {-u, -0.5f * u},  {-u, -1.5f * u}, {0.f, -2.5f * u}, {u, -1.5f * u},
-                              {u, -0.5f * u},   {0.5f * u, 0.f}, {u, 0.5f * u},  {u, 1.5f * u}};
-    const vec2 inner[6][2] = {{{0.f, 0.5f * u}, {0.f, 1.5f * u}},         {{0.f, -1.5f * u}, {0.f, -0.5f * u}},
-                              {{0.f, 1.5f * u}, {0.5f * u, 2.f * u}},     {{0.f, -1.5f * u}, {-0.5f * u, -2.f * u}},
-                              {{0.f, 0.5f * u}, {0.5f * u, 0.f}},         {{0.f, -0.5f * u}, {-0.5f * u, 0.f}}};
+    const vec2 outline[12] = {{0.f, 2.5f * u}, {-u, 1.5f * u},  {-u, 0.5f * u},   {-0.5f * u, 0.f},
+                              {-u, -0.5f * u}, {-u, -1.5f * u}, {0.f, -2.5f * u}, {u, -1.5f * u},
+                              {u, -0.5f * u},  {0.5f * u, 0.f}, {u, 0.5f * u},    {u, 1.5f * u}};
+    const vec2 inner[6][2] = {
+        {{0.f, 0.5f * u}, {0.f, 1.5f * u}},     {{0.f, -1.5f * u}, {0.f, -0.5f * u}},
+        {{0.f, 1.5f * u}, {0.5f * u, 2.f * u}}, {{0.f, -1.5f * u}, {-0.5f * u, -2.f * u}},
+        {{0.f, 0.5f * u}, {0.5f * u, 0.f}},     {{0.f, -0.5f * u}, {-0.5f * u, 0.f}}};
     vec<2, T> p = xy(p3);
     T d = polygon_sd(p, outline, 12);
     T di = dot2(p - cv<T>(inner[0][0]));
