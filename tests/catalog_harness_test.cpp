@@ -35,6 +35,7 @@ using test::CatalogCase;
 
 struct CaseResult {
   std::string name, expr, signature, summary, picture;
+  bool primitive = false;
   vec3 lo, hi;
   int dim = 3;
   bool exact = false, signed_field = true;
@@ -56,14 +57,25 @@ std::vector<CaseResult>& results() {
 // The shape's picture for docs/shapes.md, rendered at 160 x 120 and compared with the stored
 // one (the pictures double as golden images: mean difference <= 0.5 levels, at most 0.5 % of
 // the channels off by more than 16). SDFRAY_UPDATE_GOLDEN=1 writes them instead.
+// The name: the expression's letters and digits, cut at 48 characters; a cut name ends in
+// the expression's FNV-1a hash, so that long expressions differing late (a kernel) stay apart.
 std::string picture_name(const CatalogCase& c) {
   std::string s;
+  bool cut = false;
   for (char ch : c.expr) {
     if (std::isalnum(static_cast<unsigned char>(ch))) s += ch;
     else if (!s.empty() && s.back() != '_') s += '_';
-    if (s.size() > 48) break;
+    if (s.size() > 48) {
+      cut = true;
+      break;
+    }
   }
   while (!s.empty() && s.back() == '_') s.pop_back();
+  if (cut) {
+    uint32_t h = 2166136261u;
+    for (char ch : c.expr) h = (h ^ static_cast<unsigned char>(ch)) * 16777619u;
+    s += fmt::format("_{:08x}", h);
+  }
   return s;
 }
 
@@ -143,6 +155,7 @@ TEST_P(Catalog, ClaimsHold) {
   res.signature = shape.kind == NodeKind::Primitive ? shape.prim->signature() : c.expr;
   res.summary = shape.kind == NodeKind::Primitive ? std::string(shape.prim->summary) : "";
   res.expr = c.expr;
+  res.primitive = shape.kind == NodeKind::Primitive;
   res.dim = dim;
   res.exact = shape.exact;
   res.lipschitz = shape.lipschitz;
@@ -332,7 +345,7 @@ class Summary : public ::testing::Environment {
     if (const char* path = std::getenv("SDFRAY_SHAPES_REPORT")) {
       nlohmann::json j = nlohmann::json::array();
       for (const CaseResult& c : r)
-        j.push_back({{"name", c.name}, {"expr", c.expr}, {"picture", c.picture}, {"signature", c.signature}, {"summary", c.summary},
+        j.push_back({{"name", c.name}, {"primitive", c.primitive}, {"expr", c.expr}, {"picture", c.picture}, {"signature", c.signature}, {"summary", c.summary},
                      {"lo", {c.lo.x, c.lo.y, c.lo.z}}, {"hi", {c.hi.x, c.hi.y, c.hi.z}}, {"dim", c.dim}, {"exact", c.exact},
                      {"lipschitz", c.lipschitz}, {"sign_points", c.sign_points}, {"sign_errors", c.sign_errors},
                      {"distance_points", c.distance_points}, {"max_distance_error", c.max_distance_error},
