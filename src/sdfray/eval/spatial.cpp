@@ -5,6 +5,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "sdfray/eval/interval.hpp"
 #include "sdfray/ir/simplify.hpp"
 
 namespace sdfray {
@@ -31,12 +32,25 @@ std::string key_of(const Tape& t) {
   return k;
 }
 
+struct Cell {
+  uint32_t child = 0;  // first of the 4 or 8 children; 0: a leaf
+  uint32_t value = 0;  // tape id | sign bits
+};
+
 }  // namespace
 
 SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options)
-    : dim_(dim), lo_(region.lo), hi_(region.hi) {
+    : dim_(dim), block_(options.block), lo_(region.lo) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (dim_ == 2) lo_.z = hi_.z = 0.f;
+  const int depth_max = options.top + options.block;
+  const uint32_t fine = 1u << depth_max;
+  fine_f_ = static_cast<float>(fine);
+  top_n_ = 1u << options.top;
+  const vec3 size = region.hi - region.lo;
+  const vec3 cell = size / fine_f_;
+  scale_ = vec3{fine_f_ / size.x, fine_f_ / size.y, dim == 3 ? fine_f_ / size.z : 0.f};
+  if (dim_ == 2) lo_.z = 0.f;
+
   std::unordered_map<std::string, uint32_t> index;
   tapes_.push_back(full);
   index.emplace(key_of(full), 0u);
@@ -50,75 +64,117 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     return id;
   };
 
+  // The octree, breadth first. A cell covers finest cells [i, i + 2^(depth_max - depth)) per
+  // axis; its box for the interval is widened by a little more than the rounding of the lookup
+  // (which maps a point to a cell in float arithmetic), so a point always lies in the box of
+  // the cell it is looked up in.
   struct Work {
-    uint32_t node;
-    vec3 lo, hi;
+    uint32_t cell;
+    uint32_t i[3];
     int depth;
+    size_t parent_size;
   };
+  std::vector<Cell> cells(1);
   std::deque<Work> queue;
-  nodes_.push_back(Node{});
-  nodes_[0].tape = 0;
-  queue.push_back({0, lo_, hi_, 0});
+  queue.push_back({0, {0, 0, 0}, 0, full.code.size() + 1});
   const int fan = dim_ == 3 ? 8 : 4;
   Simplifier simplifier;
   Tape scratch;
   size_t leaf_total = 0;
+  std::vector<uint32_t> cell_tape(1, 0);
   while (!queue.empty()) {
     Work w = queue.front();
     queue.pop_front();
-    const Tape& parent = tapes_[nodes_[w.node].tape];
-    // Interval over this cell: its tape and whether its sign is decided.
+    const uint32_t span = 1u << (depth_max - w.depth);
+    Interval box[3];
+    for (int a = 0; a < 3; ++a) {
+      if (a == 2 && dim_ == 2) {
+        box[a] = {0.f, 0.f, false};
+        continue;
+      }
+      const float lo = region.lo[a] + static_cast<float>(w.i[a]) * cell[a];
+      const float hi = region.lo[a] + static_cast<float>(w.i[a] + span) * cell[a];
+      const float pad = 1e-3f * cell[a] + 4e-6f * std::max(std::fabs(lo), std::fabs(hi));
+      box[a] = {lo - pad, hi + pad, false};
+    }
+    const Tape& parent = tapes_[cell_tape[w.cell]];
     IntervalEvaluator iv(parent);
-    Interval r = iv.eval({w.lo.x, w.hi.x, false}, {w.lo.y, w.hi.y, false}, {w.lo.z, w.hi.z, false});
-    int8_t sign = 0;
-    if (!r.maybe_nan && r.hi < 0.f) sign = -1;
-    if (!r.maybe_nan && r.lo > 0.f) sign = 1;
+    Interval r = iv.eval(box[0], box[1], box[2]);
+    uint32_t sign = 0;
+    if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
+    if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
     simplifier.run(parent, iv.choices().data(), &scratch);
-    uint32_t tape = scratch.code.size() < parent.code.size() ? intern(std::move(scratch)) : nodes_[w.node].tape;
+    const uint32_t tape = scratch.code.size() < parent.code.size() ? intern(std::move(scratch)) : cell_tape[w.cell];
     scratch = Tape{};
-    Node& node = nodes_[w.node];
-    node.tape = tape;
-    node.sign = sign;
+    cell_tape[w.cell] = tape;
+    cells[w.cell].value = tape | sign;
     stats_.depth = std::max(stats_.depth, w.depth);
-    const Tape& mine = tapes_[tape];
-    const bool split = sign == 0 && w.depth < options.max_depth && mine.code.size() > options.leaf_size &&
-                       has_choice(mine) && nodes_.size() + fan <= options.max_cells;
+    const size_t n = tapes_[tape].code.size();
+    // Split while it pays: the tape is still long, has choices left, and either got shorter
+    // here or the cell is still coarse (a choice may only be decided further down).
+    const bool progress = n < w.parent_size || w.depth < options.min_depth;
+    const bool split = sign == 0 && w.depth < depth_max && n > options.leaf_size && progress &&
+                       has_choice(tapes_[tape]) && cells.size() + fan <= options.max_cells;
     if (!split) {
       ++stats_.leaves;
-      leaf_total += mine.code.size();
+      leaf_total += n;
       continue;
     }
-    const vec3 mid = (w.lo + w.hi) * 0.5f;
-    node.split = mid;
-    node.child = static_cast<uint32_t>(nodes_.size());
+    const uint32_t first = static_cast<uint32_t>(cells.size());
+    cells[w.cell].child = first;
+    const uint32_t half = span / 2;
     for (int c = 0; c < fan; ++c) {
-      Node child;
-      child.tape = tape;
-      nodes_.push_back(child);
-      vec3 lo = w.lo, hi = w.hi;
-      for (int a = 0; a < dim_; ++a) {
-        if (c & (1 << a)) lo[a] = mid[a];
-        else hi[a] = mid[a];
-      }
-      queue.push_back({static_cast<uint32_t>(nodes_.size() - 1), lo, hi, w.depth + 1});
+      cells.push_back(Cell{});
+      cell_tape.push_back(tape);
+      Work child{first + static_cast<uint32_t>(c), {w.i[0], w.i[1], w.i[2]}, w.depth + 1, n};
+      for (int a = 0; a < dim_; ++a)
+        if (c & (1 << a)) child.i[a] += half;
+      queue.push_back(child);
     }
   }
-  stats_.cells = nodes_.size();
+
+  // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
+  // (a cell at depth `from`).
+  auto find = [&](uint32_t start, int from, uint32_t ix, uint32_t iy, uint32_t iz, int depth) {
+    uint32_t c = start;
+    for (int d = from; d < depth && cells[c].child != 0; ++d) {
+      const int shift = depth_max - d - 1;
+      uint32_t oct = ((ix >> shift) & 1u) | (((iy >> shift) & 1u) << 1);
+      if (dim_ == 3) oct |= ((iz >> shift) & 1u) << 2;
+      c = cells[c].child + oct;
+    }
+    return c;
+  };
+  const uint32_t tz_n = dim_ == 3 ? top_n_ : 1, bz_n = dim_ == 3 ? (1u << block_) : 1;
+  const uint32_t bn = 1u << block_;
+  block_cells_ = size_t(bn) * bn * bz_n;
+  top_.assign(size_t(top_n_) * top_n_ * tz_n, 0);
+  for (uint32_t tz = 0; tz < tz_n; ++tz)
+    for (uint32_t ty = 0; ty < top_n_; ++ty)
+      for (uint32_t tx = 0; tx < top_n_; ++tx) {
+        const uint32_t c = find(0, 0, tx << block_, ty << block_, tz << block_, options.top);
+        uint32_t& e = top_[(size_t(tz) * top_n_ + ty) * top_n_ + tx];
+        if (cells[c].child == 0) {
+          e = cells[c].value;
+          continue;
+        }
+        const size_t b = blocks_.size() / block_cells_;
+        e = kBlockFlag | static_cast<uint32_t>(b);
+        blocks_.resize(blocks_.size() + block_cells_);
+        for (uint32_t bz = 0; bz < bz_n; ++bz)
+          for (uint32_t by = 0; by < bn; ++by)
+            for (uint32_t bx = 0; bx < bn; ++bx) {
+              const uint32_t f = find(c, options.top, (tx << block_) + bx, (ty << block_) + by, (tz << block_) + bz,
+                                      depth_max);
+              blocks_[b * block_cells_ + (size_t(bz) * bn + by) * bn + bx] = cells[f].value;
+            }
+      }
+  stats_.cells = cells.size();
+  stats_.blocks = blocks_.size() / block_cells_;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
   stats_.mean_leaf_size = stats_.leaves ? static_cast<double>(leaf_total) / stats_.leaves : 0.0;
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-int SpatialField::decided_sign(float x, float y) const {
-  if (!(x >= lo_.x && x <= hi_.x && y >= lo_.y && y <= hi_.y)) return 0;
-  uint32_t n = 0;
-  for (;;) {
-    const Node& node = nodes_[n];
-    if (node.sign != 0) return node.sign;
-    if (node.child == 0) return 0;
-    n = node.child + ((x >= node.split.x ? 1u : 0u) | (y >= node.split.y ? 2u : 0u));
-  }
 }
 
 Bounds marching_region(const Bounds& field_bounds, vec3 eye, float max_distance, const std::vector<vec3>& lights) {

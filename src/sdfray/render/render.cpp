@@ -766,7 +766,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::vector<std::unique_ptr<Worker>> workers;
   // The spatial index of pruned tapes.
   std::unique_ptr<SpatialField> spatial;
-  if (opts.prune && tape.code.size() > SpatialOptions{}.leaf_size) {
+  if (opts.prune && tape.code.size() > SpatialOptions::for_dim(scene.dim).leaf_size) {
     Bounds region;
     if (scene.dim == 2) {
       const float aspect = static_cast<float>(s.width) / s.height;
@@ -781,7 +781,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       region = marching_region(field, scene.camera.eye, s.max_distance, light_points);
     }
     if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
-      spatial = std::make_unique<SpatialField>(tape, region, scene.dim);
+      spatial = std::make_unique<SpatialField>(tape, region, scene.dim, SpatialOptions::for_dim(scene.dim));
   }
   for (int i = 0; i < threads; ++i)
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get()));
