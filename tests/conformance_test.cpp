@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -113,6 +114,13 @@ std::vector<float> awkward_values() {
     }
   }
   return v;
+}
+
+// The random tests are deterministic; SDFRAY_CONFORMANCE_SEED=n shifts every seed by n (to
+// search further by hand).
+unsigned seed(unsigned base) {
+  const char* s = std::getenv("SDFRAY_CONFORMANCE_SEED");
+  return base + (s ? static_cast<unsigned>(std::strtoul(s, nullptr, 10)) : 0u);
 }
 
 bool same(float a, float b) {
@@ -248,7 +256,7 @@ TEST(Conformance, AwkwardInputsEveryEvaluator) {
 }
 
 TEST(Conformance, RandomInputsEveryEvaluator) {
-  std::mt19937 rng(1234);
+  std::mt19937 rng(seed(1234));
   for (Op op : kAllOps) {
     const OpCase oc = case_for(op);
     std::uniform_real_distribution<float> u(oc.lo, oc.hi);
@@ -296,7 +304,7 @@ bool check_box_point(const Tape& t, const IntervalEvaluator& iv, const float p[3
 }
 
 TEST(Conformance, IntervalSingleOpsOnRandomBoxes) {
-  std::mt19937 rng(99);
+  std::mt19937 rng(seed(99));
   const std::vector<float> awk = awkward_values();
   std::vector<float> slots;
   for (Op op : kAllOps) {
@@ -354,7 +362,7 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
 }
 
 TEST(Conformance, IntervalComposedTapesOnRandomBoxes) {
-  std::mt19937 rng(2024);
+  std::mt19937 rng(seed(2024));
   const std::vector<float> awk = awkward_values();
   const OpCase wide{true, -4.f, 4.f};
   std::vector<float> slots;
@@ -430,7 +438,7 @@ void expect_same_material(const MaterialSample& a, const MaterialSample& b, cons
 }
 
 TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
-  std::mt19937 rng(7);
+  std::mt19937 rng(seed(7));
   Simplifier simplifier;
   Tape small;
   size_t before = 0, after = 0;
@@ -555,6 +563,12 @@ TEST(Conformance, IntervalRangesOfTrigAndDomains) {
   const Interval tn = run1(Op::Tan, {1.f, 2.f});  // passes the pole
   EXPECT_EQ(tn.lo, -kInf);
   EXPECT_EQ(tn.hi, kInf);
+  Tape md = single_op(Op::Mod);  // a repetition: a box over several cells stays within [0, 2]
+  const Interval rep = IntervalEvaluator(md).eval({-10.f, 10.f}, {2.f, 2.f}, {0, 0});
+  EXPECT_GT(rep.lo, -1e-5f);
+  EXPECT_LE(rep.lo, 0.f);
+  EXPECT_EQ(rep.hi, 2.f);
+  EXPECT_FALSE(rep.maybe_nan);
   Tape d = single_op(Op::Div);
   const Interval q = IntervalEvaluator(d).eval({1.f, 2.f}, {-1.f, 1.f}, {0, 0});
   EXPECT_EQ(q.lo, -kInf);
@@ -581,7 +595,7 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       {"twisted box", {-1.3f, -1.1f}, {0.4f, 0.6f}, {-0.1f, 0.1f}},
       {"whole scene", {-3.f, 3.f}, {-1.f, 3.f}, {-3.f, 3.f}},
   };
-  std::mt19937 rng(5);
+  std::mt19937 rng(seed(5));
   for (const Box& b : boxes) {
     iv.eval(b.x, b.y, b.z);
     SimplifyStats st;

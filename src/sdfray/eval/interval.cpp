@@ -187,13 +187,34 @@ Interval atan2_iv(const Interval& y, const Interval& x) {
   return {-pi_up, pi_up, nan};
 }
 
-// mod(a, b) = a - b * floor(a / b), with the product widened by one ulp: the compiler may fuse
-// the multiply and the subtraction into one rounding.
+// mod(a, b) = fma(-b, floor(a / b), a). First as its parts, with the product widened by one
+// ulp (which bounds the fused and the unfused rounding both). Then, for b of one sign and
+// |a / b| < 2^22: floor(a / b) is n = floor of the exact quotient, or n + 1 when the division
+// rounded up to it, so the exact a - b q lies in [0, b) (b > 0), or within b ulp(n + 1) / 2
+// below 0: the value is in [-(|a| + |b|) 2^-22, b]; mirrored for b < 0.
 Interval mod_iv(const Interval& a, const Interval& b) {
   Interval prod = mul_iv(b, floor_iv(div_iv(a, b)));
   prod.lo = down(prod.lo);
   prod.hi = up(prod.hi);
-  return sub_iv(a, prod);
+  Interval r = sub_iv(a, prod);
+  const bool finite = std::isfinite(a.lo) && std::isfinite(a.hi) && std::isfinite(b.lo) &&
+                      std::isfinite(b.hi) && !a.maybe_nan && !b.maybe_nan;
+  if (finite && (b.lo > 0.f || b.hi < 0.f)) {
+    const float amax = std::max(-a.lo, a.hi);
+    const float bmin = std::min(std::fabs(b.lo), std::fabs(b.hi));
+    const float bmax = std::max(std::fabs(b.lo), std::fabs(b.hi));
+    if (amax / bmin < 0x1p22f) {
+      const float slack = up((amax + bmax) * 0x1p-22f);
+      if (b.lo > 0.f) {
+        r.lo = std::max(r.lo, -slack);
+        r.hi = std::min(r.hi, b.hi);
+      } else {
+        r.lo = std::max(r.lo, b.lo);
+        r.hi = std::min(r.hi, slack);
+      }
+    }
+  }
+  return r;
 }
 
 // fract(x) = x - floor(x) lies in [0, 1] (1 itself for tiny negative x).
