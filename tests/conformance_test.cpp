@@ -100,11 +100,11 @@ OpCase case_for(Op op) {
 }
 
 std::vector<float> awkward_values() {
-  std::vector<float> v = {0.f, -0.f, 1.f, -1.f, 0.5f, -0.5f, 2.f, -2.f, 3.f, 1e30f, -1e30f,
-                          1e-30f, -1e-30f, 1e-40f, -1e-40f,
-                          std::numeric_limits<float>::denorm_min(),
-                          std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
-                          kNaN, kInf, -kInf, 65536.f, 65537.f, 1e6f, 0.25f, 100.5f};
+  using lim = std::numeric_limits<float>;
+  const float tiny = lim::denorm_min(), least = lim::min(), most = lim::max();
+  std::vector<float> v = {0.f,   -0.f,   1.f,    -1.f,    0.5f,    -0.5f,   2.f,   -2.f,  3.f,
+                          1e30f, -1e30f, 1e-30f, -1e-30f, 1e-40f,  -1e-40f, tiny,  least, most,
+                          kNaN,  kInf,   -kInf,  65536.f, 65537.f, 1e6f,    0.25f, 100.5f};
   for (float m : {0.5f, 1.f, 1.5f, 2.f, 3.f, 100.f}) {
     for (float s : {1.f, -1.f}) {
       const float x = s * m * kPi;
@@ -184,7 +184,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
   const OpInfo& info = op_info(op);
   for (size_t start = 0; start < args.size(); start += BatchEvaluator::kLanes) {
     const int n = static_cast<int>(std::min<size_t>(BatchEvaluator::kLanes, args.size() - start));
-    float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {}, z[BatchEvaluator::kLanes] = {};
+    float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {},
+          z[BatchEvaluator::kLanes] = {};
     float out[BatchEvaluator::kLanes] = {};
     // Const reads its immediate: one tape per value, so the batch runs one lane at a time.
     if (op == Op::Const) {
@@ -224,8 +225,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       const float dv = grad.eval({x[i], y[i], z[i]}).v;
       EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;
       const Interval r = iv.eval(interval_of(x[i]), interval_of(y[i]), interval_of(z[i]));
-      EXPECT_TRUE(r.contains(ref)) << "interval [" << show(r.lo) << ", " << show(r.hi)
-                                   << "] nan " << r.maybe_nan << " at " << where;
+      EXPECT_TRUE(r.contains(ref)) << "interval [" << show(r.lo) << ", " << show(r.hi) << "] nan "
+                                   << r.maybe_nan << " at " << where;
       ++*compared;
     }
   }
@@ -286,16 +287,16 @@ bool check_box_point(const Tape& t, const IntervalEvaluator& iv, const float p[3
     if (!encl[i].contains(slots[i])) {
       ADD_FAILURE() << what << ": instruction " << i << " (" << op_info(t.code[i].op).text
                     << ") value " << show(slots[i]) << " outside [" << show(encl[i].lo) << ", "
-                    << show(encl[i].hi) << "] nan " << encl[i].maybe_nan << " at ("
-                    << show(p[0]) << ", " << show(p[1]) << ", " << show(p[2]) << ")\n"
+                    << show(encl[i].hi) << "] nan " << encl[i].maybe_nan << " at (" << show(p[0])
+                    << ", " << show(p[1]) << ", " << show(p[2]) << ")\n"
                     << t.to_text();
       return false;
     }
     const int c = chosen_arg(t.code[i], ch[i]);
     if (c >= 0 && !same(slots[i], slots[c])) {
       ADD_FAILURE() << what << ": choice " << int(ch[i]) << " of instruction " << i << " ("
-                    << op_info(t.code[i].op).text << ") gives " << show(slots[c])
-                    << ", the op " << show(slots[i]) << "\n"
+                    << op_info(t.code[i].op).text << ") gives " << show(slots[c]) << ", the op "
+                    << show(slots[i]) << "\n"
                     << t.to_text();
       return false;
     }
@@ -341,9 +342,9 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
   std::uniform_real_distribution<float> u(-3.f, 3.f);
   for (int i = 0; i < 3; ++i) {
     const bool odd = std::uniform_int_distribution<int>(0, 5)(rng) == 0;
-    t.code.push_back({Op::Const, 0, 0, 0,
-                      odd ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
-                          : u(rng)});
+    t.code.push_back(
+        {Op::Const, 0, 0, 0,
+         odd ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)] : u(rng)});
   }
   for (int i = 0; i < ops; ++i) {
     const Op op = kAllOps[std::uniform_int_distribution<int>(4, kOpCount - 1)(rng)];
@@ -404,13 +405,17 @@ struct SceneGen {
     Sym px = x() - cx, py = y() - cy, pz = z() - cz;
     Sym d;
     switch (pick(3)) {
-      case 0: d = sqrt(fma(px, px, fma(py, py, pz * pz))) - u(0.1f, 1.f); break;
+      case 0:
+        d = sqrt(fma(px, px, fma(py, py, pz * pz))) - u(0.1f, 1.f);
+        break;
       case 1: {
         Sym qx = abs(px) - u(0.1f, 1.f), qy = abs(py) - u(0.1f, 1.f), qz = abs(pz) - u(0.1f, 1.f);
         d = max(max(qx, qy), qz);
         break;
       }
-      default: d = y() - u(-2, 0); break;
+      default:
+        d = y() - u(-2, 0);
+        break;
     }
     return pick(2) ? tag(d) : d;
   }
@@ -419,14 +424,18 @@ struct SceneGen {
     Sym l = tree(depth - 1), r = tree(depth - 1);
     switch (pick(6)) {
       case 0:
-      case 1: return min(l, r);
-      case 2: return max(l, r);
-      case 3: return max(l, -r);
+      case 1:
+        return min(l, r);
+      case 2:
+        return max(l, r);
+      case 3:
+        return max(l, -r);
       case 4: {
         const float k = pick(4) == 0 ? (pick(2) ? 0.f : -0.1f) : u(0.01f, 0.5f);
         return smooth_min(l, r, Sym(k));
       }
-      default: return select(less(x(), Sym(u(-2, 2))), l, r);
+      default:
+        return select(less(x(), Sym(u(-2, 2))), l, r);
     }
   }
 };
@@ -616,12 +625,14 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       const auto t1 = std::chrono::steady_clock::now();
       for (int i = 0; i < reps; ++i) simplifier.run(t, iv.choices().data(), &small);
       const auto t2 = std::chrono::steady_clock::now();
-      eval_us = std::min(eval_us, std::chrono::duration<double, std::micro>(t1 - t0).count() / reps);
+      eval_us =
+          std::min(eval_us, std::chrono::duration<double, std::micro>(t1 - t0).count() / reps);
       simplify_us =
           std::min(simplify_us, std::chrono::duration<double, std::micro>(t2 - t1).count() / reps);
     }
-    std::printf("thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",
-                b.name, st.before, st.after, st.decided, eval_us, simplify_us);
+    std::printf(
+        "thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",
+        b.name, st.before, st.after, st.decided, eval_us, simplify_us);
     if (std::string(b.name) == "red box") {
       EXPECT_LT(st.after * 2, st.before);
     }

@@ -80,8 +80,8 @@ Interval sub_iv(const Interval& a, const Interval& b) {
 }
 // Products of correctly rounded ops are monotone in each argument: the corners bound them.
 Interval mul_iv(const Interval& a, const Interval& b) {
-  const bool nan = a.maybe_nan || b.maybe_nan || (has_inf(a) && has_zero(b)) ||
-                   (has_inf(b) && has_zero(a));
+  const bool nan =
+      a.maybe_nan || b.maybe_nan || (has_inf(a) && has_zero(b)) || (has_inf(b) && has_zero(a));
   float lo, hi;
   if (!corners([](float x, float y) { return x * y; }, a, b, &lo, &hi))
     return Interval::everything();
@@ -89,8 +89,7 @@ Interval mul_iv(const Interval& a, const Interval& b) {
 }
 Interval div_iv(const Interval& a, const Interval& b) {
   const bool nan_in = a.maybe_nan || b.maybe_nan;
-  if (has_zero(b))
-    return {-kInf, kInf, nan_in || has_zero(a) || (has_inf(a) && has_inf(b))};
+  if (has_zero(b)) return {-kInf, kInf, nan_in || has_zero(a) || (has_inf(a) && has_inf(b))};
   float lo, hi;
   if (!corners([](float x, float y) { return x / y; }, a, b, &lo, &hi))
     return Interval::everything();
@@ -107,9 +106,7 @@ Interval abs_iv(const Interval& a) {
   if (a.hi <= 0.f) return {-a.hi, -a.lo, a.maybe_nan};
   return {0.f, std::max(-a.lo, a.hi), a.maybe_nan};
 }
-Interval floor_iv(const Interval& a) {
-  return {std::floor(a.lo), std::floor(a.hi), a.maybe_nan};
-}
+Interval floor_iv(const Interval& a) { return {std::floor(a.lo), std::floor(a.hi), a.maybe_nan}; }
 
 // sin over [lo, hi] (finite, |x| <= kTrigReduceLimit) from the true function in double; the
 // maxima are at pi/2 + 2 pi k, the minima at -pi/2 + 2 pi k. `phase` shifts to cos.
@@ -269,8 +266,8 @@ Interval smooth_min_iv(const Interval& a, const Interval& b, const Interval& k) 
     lo = std::max(lo, float_down(smooth_exact(a.lo, b.lo, k.hi) - slack));
     if (kl > 0.0) hi = std::min(hi, float_up(smooth_exact(a.hi, b.hi, kl) + slack));
   }
-  const bool nan = a.maybe_nan || b.maybe_nan || k.hi == kInf ||
-                   (a.hi == kInf && b.hi == kInf) || (a.lo == -kInf && b.lo == -kInf);
+  const bool nan = a.maybe_nan || b.maybe_nan || k.hi == kInf || (a.hi == kInf && b.hi == kInf) ||
+                   (a.lo == -kInf && b.lo == -kInf);
   Interval r = fix({lo, hi, nan});
   return sharp ? hull(r, m) : r;
 }
@@ -311,12 +308,18 @@ uint8_t interval_choice(Op op, const Interval& a, const Interval& b, const Inter
 Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval& c, float imm,
                      const Interval point[3]) {
   switch (op) {
-    case Op::Const: return Interval::point(imm);
-    case Op::VarX: return point[0];
-    case Op::VarY: return point[1];
-    case Op::VarZ: return point[2];
-    case Op::Neg: return {-a.hi, -a.lo, a.maybe_nan};
-    case Op::Abs: return abs_iv(a);
+    case Op::Const:
+      return Interval::point(imm);
+    case Op::VarX:
+      return point[0];
+    case Op::VarY:
+      return point[1];
+    case Op::VarZ:
+      return point[2];
+    case Op::Neg:
+      return {-a.hi, -a.lo, a.maybe_nan};
+    case Op::Abs:
+      return abs_iv(a);
     case Op::Sqrt:
       // Negative arguments give NaN; the rest is monotone and correctly rounded.
       if (a.hi < 0.f) return Interval::everything();
@@ -325,9 +328,12 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       const Interval m = abs_iv(a);
       return {m.lo * m.lo, m.hi * m.hi, a.maybe_nan};
     }
-    case Op::Sin: return trig_iv(a, 0.0);
-    case Op::Cos: return trig_iv(a, kPiD / 2);
-    case Op::Tan: return tan_iv(a);
+    case Op::Sin:
+      return trig_iv(a, 0.0);
+    case Op::Cos:
+      return trig_iv(a, kPiD / 2);
+    case Op::Tan:
+      return tan_iv(a);
     case Op::Asin:
     case Op::Acos: {
       if (a.hi < -1.f || a.lo > 1.f) return Interval::everything();
@@ -336,7 +342,8 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       if (op == Op::Asin) return increasing([](float x) { return std::asin(x); }, lo, hi, nan);
       return fix({down(std::acos(hi), kLibUlps), up(std::acos(lo), kLibUlps), nan});
     }
-    case Op::Atan: return increasing([](float x) { return std::atan(x); }, a.lo, a.hi, a.maybe_nan);
+    case Op::Atan:
+      return increasing([](float x) { return std::atan(x); }, a.lo, a.hi, a.maybe_nan);
     case Op::Exp: {
       Interval r = increasing([](float x) { return std::exp(x); }, a.lo, a.hi, a.maybe_nan);
       r.lo = std::max(r.lo, 0.f);
@@ -346,18 +353,30 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       if (a.hi < 0.f) return Interval::everything();
       return increasing([](float x) { return std::log(x); }, std::max(a.lo, 0.f), a.hi,
                         a.maybe_nan || a.lo < 0.f);
-    case Op::Floor: return floor_iv(a);
-    case Op::Fract: return fract_iv(a);
-    case Op::Sign: return {sign(a.lo), sign(a.hi), a.maybe_nan};
-    case Op::Add: return add_iv(a, b);
-    case Op::Sub: return sub_iv(a, b);
-    case Op::Mul: return mul_iv(a, b);
-    case Op::Div: return div_iv(a, b);
-    case Op::Min: return min_iv(a, b);
-    case Op::Max: return max_iv(a, b);
-    case Op::Pow: return pow_iv(a, b);
-    case Op::Atan2: return atan2_iv(a, b);
-    case Op::Mod: return mod_iv(a, b);
+    case Op::Floor:
+      return floor_iv(a);
+    case Op::Fract:
+      return fract_iv(a);
+    case Op::Sign:
+      return {sign(a.lo), sign(a.hi), a.maybe_nan};
+    case Op::Add:
+      return add_iv(a, b);
+    case Op::Sub:
+      return sub_iv(a, b);
+    case Op::Mul:
+      return mul_iv(a, b);
+    case Op::Div:
+      return div_iv(a, b);
+    case Op::Min:
+      return min_iv(a, b);
+    case Op::Max:
+      return max_iv(a, b);
+    case Op::Pow:
+      return pow_iv(a, b);
+    case Op::Atan2:
+      return atan2_iv(a, b);
+    case Op::Mod:
+      return mod_iv(a, b);
     case Op::Less:
       return compare_iv(a.hi < b.lo, a.lo >= b.hi, a.maybe_nan || b.maybe_nan);
     case Op::LessEqual:
@@ -367,13 +386,19 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
                         a.maybe_nan || b.maybe_nan);
     case Op::Select:
       switch (interval_choice(op, a, b, c)) {
-        case kFirst: return b;
-        case kSecond: return c;
-        default: return hull(b, c);
+        case kFirst:
+          return b;
+        case kSecond:
+          return c;
+        default:
+          return hull(b, c);
       }
-    case Op::SmoothMin: return smooth_min_iv(a, b, c);
-    case Op::Material: return a;
-    case Op::MulAdd: return fma_iv(a, b, c);
+    case Op::SmoothMin:
+      return smooth_min_iv(a, b, c);
+    case Op::Material:
+      return a;
+    case Op::MulAdd:
+      return fma_iv(a, b, c);
   }
   return Interval::everything();
 }
