@@ -11,10 +11,10 @@
 #include <gtest/gtest.h>
 
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <random>
 #include <string>
@@ -616,19 +616,23 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       ASSERT_TRUE(same(full.eval_material(p, &ma), part.eval_material(p, &mb))) << b.name;
       expect_same_material(ma, mb, b.name);
     }
-    // Timing per call: the interval evaluation, then the simplification (best of 5 runs).
+    // Timing per call, in this thread's CPU time (the load of other processes does not count):
+    // the interval evaluation, then the simplification (best of 5 runs).
+    auto cpu_us = [] {
+      timespec ts;
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+      return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+    };
     const int reps = 20000;
     double eval_us = 1e9, simplify_us = 1e9;
     for (int run = 0; run < 5; ++run) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = cpu_us();
       for (int i = 0; i < reps; ++i) iv.eval(b.x, b.y, b.z);
-      const auto t1 = std::chrono::steady_clock::now();
+      const double t1 = cpu_us();
       for (int i = 0; i < reps; ++i) simplifier.run(t, iv.choices().data(), &small);
-      const auto t2 = std::chrono::steady_clock::now();
-      eval_us =
-          std::min(eval_us, std::chrono::duration<double, std::micro>(t1 - t0).count() / reps);
-      simplify_us =
-          std::min(simplify_us, std::chrono::duration<double, std::micro>(t2 - t1).count() / reps);
+      const double t2 = cpu_us();
+      eval_us = std::min(eval_us, (t1 - t0) / reps);
+      simplify_us = std::min(simplify_us, (t2 - t1) / reps);
     }
     std::printf(
         "thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",

@@ -414,7 +414,9 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
   for (size_t i = 0; i < n; ++i) {
     const Instr& in = code[i];
     v[i] = interval_op(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
-    ch[i] = interval_choice(in.op, v[in.a], v[in.b], v[in.c]);
+    const bool choice =
+        in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin || in.op == Op::Select;
+    ch[i] = choice ? interval_choice(in.op, v[in.a], v[in.b], v[in.c]) : uint8_t(kBoth);
   }
   return n ? v[n - 1] : Interval::everything();
 }
