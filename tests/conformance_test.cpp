@@ -585,6 +585,49 @@ TEST(Conformance, IntervalRangesOfTrigAndDomains) {
   EXPECT_FALSE(q.maybe_nan);  // no 0 / 0 possible
 }
 
+TEST(Conformance, IntervalArithmeticIsExactWhereItCanBe) {
+  auto run2 = [](Op op, Interval a, Interval b, Interval c = {0.f, 0.f}) {
+    Tape t = single_op(op);
+    return IntervalEvaluator(t).eval(a, b, c);
+  };
+  auto expect = [](Interval r, float lo, float hi, const char* what) {
+    EXPECT_EQ(r.lo, lo) << what;
+    EXPECT_EQ(r.hi, hi) << what;
+    EXPECT_FALSE(r.maybe_nan) << what;
+  };
+  expect(run2(Op::Add, {1.f, 2.f}, {3.f, 4.f}), 4.f, 6.f, "add");
+  expect(run2(Op::Sub, {1.f, 2.f}, {3.f, 4.f}), -3.f, -1.f, "sub");
+  expect(run2(Op::Mul, {-1.f, 2.f}, {3.f, 4.f}), -4.f, 8.f, "mul");
+  expect(run2(Op::Div, {1.f, 2.f}, {4.f, 8.f}), 0.125f, 0.5f, "div");
+  expect(run2(Op::Square, {-2.f, 1.f}, {0.f, 0.f}), 0.f, 4.f, "square");
+  expect(run2(Op::Abs, {-3.f, 1.f}, {0.f, 0.f}), 0.f, 3.f, "abs");
+  expect(run2(Op::Min, {0.f, 5.f}, {1.f, 2.f}), 0.f, 2.f, "min");
+  expect(run2(Op::Max, {0.f, 5.f}, {1.f, 2.f}), 1.f, 5.f, "max");
+  expect(run2(Op::Floor, {-1.5f, 2.5f}, {0.f, 0.f}), -2.f, 2.f, "floor");
+  expect(run2(Op::Sign, {-1.5f, 0.f}, {0.f, 0.f}), -1.f, 0.f, "sign");
+  expect(run2(Op::Fract, {1.25f, 1.75f}, {0.f, 0.f}), 0.25f, 0.75f, "fract");
+  expect(run2(Op::Sqrt, {4.f, 9.f}, {0.f, 0.f}), 2.f, 3.f, "sqrt");
+  expect(run2(Op::MulAdd, {1.f, 2.f}, {-1.f, 3.f}, {0.5f, 1.f}), -1.5f, 7.f, "mul-add");
+  expect(run2(Op::Less, {0.f, 1.f}, {2.f, 3.f}), 1.f, 1.f, "less, decided");
+  expect(run2(Op::Less, {0.f, 2.f}, {2.f, 3.f}), 0.f, 1.f, "less, open");
+  expect(run2(Op::LessEqual, {0.f, 2.f}, {2.f, 3.f}), 1.f, 1.f, "less-equal at the tie");
+  expect(run2(Op::Equal, {0.f, 1.f}, {2.f, 3.f}), 0.f, 0.f, "equal, apart");
+  const Interval p2 = run2(Op::Pow, {-2.f, 3.f}, {2.f, 2.f});  // the C library's: widened
+  EXPECT_EQ(p2.lo, 0.f);
+  EXPECT_GE(p2.hi, 9.f);
+  EXPECT_NEAR(p2.hi, 9.f, 1e-5f);
+  expect(run2(Op::Select, {1.f, 2.f}, {5.f, 6.f}, {-1.f, 0.f}), 5.f, 6.f, "select, then");
+  expect(run2(Op::Select, {0.f, 0.f}, {5.f, 6.f}, {-1.f, 0.f}), -1.f, 0.f, "select, else");
+  expect(run2(Op::Select, {0.f, 1.f}, {5.f, 6.f}, {-1.f, 0.f}), -1.f, 6.f, "select, both");
+  // A NaN argument: comparisons are false, never NaN; min propagates the flag.
+  const Interval nan = Interval::everything();
+  expect(run2(Op::Less, nan, {2.f, 3.f}), 0.f, 1.f, "less of NaN");
+  EXPECT_TRUE(run2(Op::Min, nan, {2.f, 3.f}).maybe_nan);
+  EXPECT_TRUE(run2(Op::Mul, {0.f, 1.f}, {1.f, kInf}).maybe_nan);    // 0 * inf
+  EXPECT_TRUE(run2(Op::Add, {-kInf, 0.f}, {0.f, kInf}).maybe_nan);  // -inf + inf
+  EXPECT_FALSE(run2(Op::Add, {-kInf, 0.f}, {-kInf, 0.f}).maybe_nan);
+}
+
 // ---- the thesis scene -------------------------------------------------------------------------
 
 TEST(Conformance, ThesisSceneSimplifiesPerBox) {

@@ -159,6 +159,7 @@ Interval pow_iv(const Interval& a, const Interval& b) {
       r = odd ? Interval{down(p(a.hi, y), kLibUlps), up(p(a.lo, y), kLibUlps)}
               : Interval{down(p(m.hi, y), kLibUlps), up(p(m.lo, y), kLibUlps)};
     }
+    if (!odd) r.lo = std::max(r.lo, 0.f);  // an even power is never negative
     r.maybe_nan = a.maybe_nan;
     return fix(r);
   }
