@@ -11,9 +11,10 @@
 #include <gtest/gtest.h>
 
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <random>
 #include <string>
@@ -99,11 +100,11 @@ OpCase case_for(Op op) {
 }
 
 std::vector<float> awkward_values() {
-  std::vector<float> v = {0.f, -0.f, 1.f, -1.f, 0.5f, -0.5f, 2.f, -2.f, 3.f, 1e30f, -1e30f,
-                          1e-30f, -1e-30f, 1e-40f, -1e-40f,
-                          std::numeric_limits<float>::denorm_min(),
-                          std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
-                          kNaN, kInf, -kInf, 65536.f, 65537.f, 1e6f, 0.25f, 100.5f};
+  using lim = std::numeric_limits<float>;
+  const float tiny = lim::denorm_min(), least = lim::min(), most = lim::max();
+  std::vector<float> v = {0.f,   -0.f,   1.f,    -1.f,    0.5f,    -0.5f,   2.f,   -2.f,  3.f,
+                          1e30f, -1e30f, 1e-30f, -1e-30f, 1e-40f,  -1e-40f, tiny,  least, most,
+                          kNaN,  kInf,   -kInf,  65536.f, 65537.f, 1e6f,    0.25f, 100.5f};
   for (float m : {0.5f, 1.f, 1.5f, 2.f, 3.f, 100.f}) {
     for (float s : {1.f, -1.f}) {
       const float x = s * m * kPi;
@@ -113,6 +114,13 @@ std::vector<float> awkward_values() {
     }
   }
   return v;
+}
+
+// The random tests are deterministic; SDFRAY_CONFORMANCE_SEED=n shifts every seed by n (to
+// search further by hand).
+unsigned seed(unsigned base) {
+  const char* s = std::getenv("SDFRAY_CONFORMANCE_SEED");
+  return base + (s ? static_cast<unsigned>(std::strtoul(s, nullptr, 10)) : 0u);
 }
 
 bool same(float a, float b) {
@@ -176,7 +184,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
   const OpInfo& info = op_info(op);
   for (size_t start = 0; start < args.size(); start += BatchEvaluator::kLanes) {
     const int n = static_cast<int>(std::min<size_t>(BatchEvaluator::kLanes, args.size() - start));
-    float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {}, z[BatchEvaluator::kLanes] = {};
+    float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {},
+          z[BatchEvaluator::kLanes] = {};
     float out[BatchEvaluator::kLanes] = {};
     // Const reads its immediate: one tape per value, so the batch runs one lane at a time.
     if (op == Op::Const) {
@@ -216,8 +225,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       const float dv = grad.eval({x[i], y[i], z[i]}).v;
       EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;
       const Interval r = iv.eval(interval_of(x[i]), interval_of(y[i]), interval_of(z[i]));
-      EXPECT_TRUE(r.contains(ref)) << "interval [" << show(r.lo) << ", " << show(r.hi)
-                                   << "] nan " << r.maybe_nan << " at " << where;
+      EXPECT_TRUE(r.contains(ref)) << "interval [" << show(r.lo) << ", " << show(r.hi) << "] nan "
+                                   << r.maybe_nan << " at " << where;
       ++*compared;
     }
   }
@@ -248,7 +257,7 @@ TEST(Conformance, AwkwardInputsEveryEvaluator) {
 }
 
 TEST(Conformance, RandomInputsEveryEvaluator) {
-  std::mt19937 rng(1234);
+  std::mt19937 rng(seed(1234));
   for (Op op : kAllOps) {
     const OpCase oc = case_for(op);
     std::uniform_real_distribution<float> u(oc.lo, oc.hi);
@@ -278,16 +287,16 @@ bool check_box_point(const Tape& t, const IntervalEvaluator& iv, const float p[3
     if (!encl[i].contains(slots[i])) {
       ADD_FAILURE() << what << ": instruction " << i << " (" << op_info(t.code[i].op).text
                     << ") value " << show(slots[i]) << " outside [" << show(encl[i].lo) << ", "
-                    << show(encl[i].hi) << "] nan " << encl[i].maybe_nan << " at ("
-                    << show(p[0]) << ", " << show(p[1]) << ", " << show(p[2]) << ")\n"
+                    << show(encl[i].hi) << "] nan " << encl[i].maybe_nan << " at (" << show(p[0])
+                    << ", " << show(p[1]) << ", " << show(p[2]) << ")\n"
                     << t.to_text();
       return false;
     }
     const int c = chosen_arg(t.code[i], ch[i]);
     if (c >= 0 && !same(slots[i], slots[c])) {
       ADD_FAILURE() << what << ": choice " << int(ch[i]) << " of instruction " << i << " ("
-                    << op_info(t.code[i].op).text << ") gives " << show(slots[c])
-                    << ", the op " << show(slots[i]) << "\n"
+                    << op_info(t.code[i].op).text << ") gives " << show(slots[c]) << ", the op "
+                    << show(slots[i]) << "\n"
                     << t.to_text();
       return false;
     }
@@ -296,7 +305,7 @@ bool check_box_point(const Tape& t, const IntervalEvaluator& iv, const float p[3
 }
 
 TEST(Conformance, IntervalSingleOpsOnRandomBoxes) {
-  std::mt19937 rng(99);
+  std::mt19937 rng(seed(99));
   const std::vector<float> awk = awkward_values();
   std::vector<float> slots;
   for (Op op : kAllOps) {
@@ -333,9 +342,9 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
   std::uniform_real_distribution<float> u(-3.f, 3.f);
   for (int i = 0; i < 3; ++i) {
     const bool odd = std::uniform_int_distribution<int>(0, 5)(rng) == 0;
-    t.code.push_back({Op::Const, 0, 0, 0,
-                      odd ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
-                          : u(rng)});
+    t.code.push_back(
+        {Op::Const, 0, 0, 0,
+         odd ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)] : u(rng)});
   }
   for (int i = 0; i < ops; ++i) {
     const Op op = kAllOps[std::uniform_int_distribution<int>(4, kOpCount - 1)(rng)];
@@ -354,7 +363,7 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
 }
 
 TEST(Conformance, IntervalComposedTapesOnRandomBoxes) {
-  std::mt19937 rng(2024);
+  std::mt19937 rng(seed(2024));
   const std::vector<float> awk = awkward_values();
   const OpCase wide{true, -4.f, 4.f};
   std::vector<float> slots;
@@ -396,13 +405,17 @@ struct SceneGen {
     Sym px = x() - cx, py = y() - cy, pz = z() - cz;
     Sym d;
     switch (pick(3)) {
-      case 0: d = sqrt(fma(px, px, fma(py, py, pz * pz))) - u(0.1f, 1.f); break;
+      case 0:
+        d = sqrt(fma(px, px, fma(py, py, pz * pz))) - u(0.1f, 1.f);
+        break;
       case 1: {
         Sym qx = abs(px) - u(0.1f, 1.f), qy = abs(py) - u(0.1f, 1.f), qz = abs(pz) - u(0.1f, 1.f);
         d = max(max(qx, qy), qz);
         break;
       }
-      default: d = y() - u(-2, 0); break;
+      default:
+        d = y() - u(-2, 0);
+        break;
     }
     return pick(2) ? tag(d) : d;
   }
@@ -411,14 +424,18 @@ struct SceneGen {
     Sym l = tree(depth - 1), r = tree(depth - 1);
     switch (pick(6)) {
       case 0:
-      case 1: return min(l, r);
-      case 2: return max(l, r);
-      case 3: return max(l, -r);
+      case 1:
+        return min(l, r);
+      case 2:
+        return max(l, r);
+      case 3:
+        return max(l, -r);
       case 4: {
         const float k = pick(4) == 0 ? (pick(2) ? 0.f : -0.1f) : u(0.01f, 0.5f);
         return smooth_min(l, r, Sym(k));
       }
-      default: return select(less(x(), Sym(u(-2, 2))), l, r);
+      default:
+        return select(less(x(), Sym(u(-2, 2))), l, r);
     }
   }
 };
@@ -430,7 +447,7 @@ void expect_same_material(const MaterialSample& a, const MaterialSample& b, cons
 }
 
 TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
-  std::mt19937 rng(7);
+  std::mt19937 rng(seed(7));
   Simplifier simplifier;
   Tape small;
   size_t before = 0, after = 0;
@@ -555,11 +572,60 @@ TEST(Conformance, IntervalRangesOfTrigAndDomains) {
   const Interval tn = run1(Op::Tan, {1.f, 2.f});  // passes the pole
   EXPECT_EQ(tn.lo, -kInf);
   EXPECT_EQ(tn.hi, kInf);
+  Tape md = single_op(Op::Mod);  // a repetition: a box over several cells stays within [0, 2]
+  const Interval rep = IntervalEvaluator(md).eval({-10.f, 10.f}, {2.f, 2.f}, {0, 0});
+  EXPECT_GT(rep.lo, -1e-5f);
+  EXPECT_LE(rep.lo, 0.f);
+  EXPECT_EQ(rep.hi, 2.f);
+  EXPECT_FALSE(rep.maybe_nan);
   Tape d = single_op(Op::Div);
   const Interval q = IntervalEvaluator(d).eval({1.f, 2.f}, {-1.f, 1.f}, {0, 0});
   EXPECT_EQ(q.lo, -kInf);
   EXPECT_EQ(q.hi, kInf);
   EXPECT_FALSE(q.maybe_nan);  // no 0 / 0 possible
+}
+
+TEST(Conformance, IntervalArithmeticIsExactWhereItCanBe) {
+  auto run2 = [](Op op, Interval a, Interval b, Interval c = {0.f, 0.f}) {
+    Tape t = single_op(op);
+    return IntervalEvaluator(t).eval(a, b, c);
+  };
+  auto expect = [](Interval r, float lo, float hi, const char* what) {
+    EXPECT_EQ(r.lo, lo) << what;
+    EXPECT_EQ(r.hi, hi) << what;
+    EXPECT_FALSE(r.maybe_nan) << what;
+  };
+  expect(run2(Op::Add, {1.f, 2.f}, {3.f, 4.f}), 4.f, 6.f, "add");
+  expect(run2(Op::Sub, {1.f, 2.f}, {3.f, 4.f}), -3.f, -1.f, "sub");
+  expect(run2(Op::Mul, {-1.f, 2.f}, {3.f, 4.f}), -4.f, 8.f, "mul");
+  expect(run2(Op::Div, {1.f, 2.f}, {4.f, 8.f}), 0.125f, 0.5f, "div");
+  expect(run2(Op::Square, {-2.f, 1.f}, {0.f, 0.f}), 0.f, 4.f, "square");
+  expect(run2(Op::Abs, {-3.f, 1.f}, {0.f, 0.f}), 0.f, 3.f, "abs");
+  expect(run2(Op::Min, {0.f, 5.f}, {1.f, 2.f}), 0.f, 2.f, "min");
+  expect(run2(Op::Max, {0.f, 5.f}, {1.f, 2.f}), 1.f, 5.f, "max");
+  expect(run2(Op::Floor, {-1.5f, 2.5f}, {0.f, 0.f}), -2.f, 2.f, "floor");
+  expect(run2(Op::Sign, {-1.5f, 0.f}, {0.f, 0.f}), -1.f, 0.f, "sign");
+  expect(run2(Op::Fract, {1.25f, 1.75f}, {0.f, 0.f}), 0.25f, 0.75f, "fract");
+  expect(run2(Op::Sqrt, {4.f, 9.f}, {0.f, 0.f}), 2.f, 3.f, "sqrt");
+  expect(run2(Op::MulAdd, {1.f, 2.f}, {-1.f, 3.f}, {0.5f, 1.f}), -1.5f, 7.f, "mul-add");
+  expect(run2(Op::Less, {0.f, 1.f}, {2.f, 3.f}), 1.f, 1.f, "less, decided");
+  expect(run2(Op::Less, {0.f, 2.f}, {2.f, 3.f}), 0.f, 1.f, "less, open");
+  expect(run2(Op::LessEqual, {0.f, 2.f}, {2.f, 3.f}), 1.f, 1.f, "less-equal at the tie");
+  expect(run2(Op::Equal, {0.f, 1.f}, {2.f, 3.f}), 0.f, 0.f, "equal, apart");
+  const Interval p2 = run2(Op::Pow, {-2.f, 3.f}, {2.f, 2.f});  // the C library's: widened
+  EXPECT_EQ(p2.lo, 0.f);
+  EXPECT_GE(p2.hi, 9.f);
+  EXPECT_NEAR(p2.hi, 9.f, 1e-5f);
+  expect(run2(Op::Select, {1.f, 2.f}, {5.f, 6.f}, {-1.f, 0.f}), 5.f, 6.f, "select, then");
+  expect(run2(Op::Select, {0.f, 0.f}, {5.f, 6.f}, {-1.f, 0.f}), -1.f, 0.f, "select, else");
+  expect(run2(Op::Select, {0.f, 1.f}, {5.f, 6.f}, {-1.f, 0.f}), -1.f, 6.f, "select, both");
+  // A NaN argument: comparisons are false, never NaN; min propagates the flag.
+  const Interval nan = Interval::everything();
+  expect(run2(Op::Less, nan, {2.f, 3.f}), 0.f, 1.f, "less of NaN");
+  EXPECT_TRUE(run2(Op::Min, nan, {2.f, 3.f}).maybe_nan);
+  EXPECT_TRUE(run2(Op::Mul, {0.f, 1.f}, {1.f, kInf}).maybe_nan);    // 0 * inf
+  EXPECT_TRUE(run2(Op::Add, {-kInf, 0.f}, {0.f, kInf}).maybe_nan);  // -inf + inf
+  EXPECT_FALSE(run2(Op::Add, {-kInf, 0.f}, {-kInf, 0.f}).maybe_nan);
 }
 
 // ---- the thesis scene -------------------------------------------------------------------------
@@ -581,7 +647,7 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       {"twisted box", {-1.3f, -1.1f}, {0.4f, 0.6f}, {-0.1f, 0.1f}},
       {"whole scene", {-3.f, 3.f}, {-1.f, 3.f}, {-3.f, 3.f}},
   };
-  std::mt19937 rng(5);
+  std::mt19937 rng(seed(5));
   for (const Box& b : boxes) {
     iv.eval(b.x, b.y, b.z);
     SimplifyStats st;
@@ -593,21 +659,27 @@ TEST(Conformance, ThesisSceneSimplifiesPerBox) {
       ASSERT_TRUE(same(full.eval_material(p, &ma), part.eval_material(p, &mb))) << b.name;
       expect_same_material(ma, mb, b.name);
     }
-    // Timing per call: the interval evaluation, then the simplification (best of 5 runs).
+    // Timing per call, in this thread's CPU time (the load of other processes does not count):
+    // the interval evaluation, then the simplification (best of 5 runs).
+    auto cpu_us = [] {
+      timespec ts;
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+      return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+    };
     const int reps = 20000;
     double eval_us = 1e9, simplify_us = 1e9;
     for (int run = 0; run < 5; ++run) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = cpu_us();
       for (int i = 0; i < reps; ++i) iv.eval(b.x, b.y, b.z);
-      const auto t1 = std::chrono::steady_clock::now();
+      const double t1 = cpu_us();
       for (int i = 0; i < reps; ++i) simplifier.run(t, iv.choices().data(), &small);
-      const auto t2 = std::chrono::steady_clock::now();
-      eval_us = std::min(eval_us, std::chrono::duration<double, std::micro>(t1 - t0).count() / reps);
-      simplify_us =
-          std::min(simplify_us, std::chrono::duration<double, std::micro>(t2 - t1).count() / reps);
+      const double t2 = cpu_us();
+      eval_us = std::min(eval_us, (t1 - t0) / reps);
+      simplify_us = std::min(simplify_us, (t2 - t1) / reps);
     }
-    std::printf("thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",
-                b.name, st.before, st.after, st.decided, eval_us, simplify_us);
+    std::printf(
+        "thesis %-12s: %zu -> %zu instructions (%zu decided); eval %.2f us, simplify %.2f us\n",
+        b.name, st.before, st.after, st.decided, eval_us, simplify_us);
     if (std::string(b.name) == "red box") {
       EXPECT_LT(st.after * 2, st.before);
     }
