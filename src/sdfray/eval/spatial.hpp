@@ -25,7 +25,7 @@ struct SpatialOptions {
   int top = 6;                 // the top grid: 2^top cells per axis
   int block = 3;               // refined top cells: blocks of 2^block cells per axis
   size_t leaf_size = 24;       // a cell whose tape is this short is not split further
-  int min_depth = 4;           // above this depth cells split even when their tape did not shrink
+  int min_depth = 8;           // above this depth cells split even when their tape did not shrink
   size_t max_cells = 1 << 18;  // a budget of octree cells: past it, cells stop splitting
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
