@@ -30,6 +30,7 @@ add_library(sdfray_core STATIC
   src/sdfray/scene/scene.cpp
   src/sdfray/scene/lower.cpp
   src/sdfray/scene/vm_import.cpp
+  src/sdfray/scene/csg_import.cpp
   src/sdfray/lang/diagnostic.cpp
   src/sdfray/lang/lexer.cpp
   src/sdfray/lang/parser.cpp

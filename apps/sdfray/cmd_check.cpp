@@ -41,7 +41,7 @@ int run_check(const CheckOptions& o) {
 
 std::function<int()> add_check(CLI::App& app) {
   auto o = std::make_shared<CheckOptions>();
-  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm)")->required();
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm, .json)")->required();
   app.add_option("--set", o->sets, "Override a setting before checking: key=value (repeatable)");
   app.add_flag("--json", o->json, "Print the report as JSON");
   return [o] { return run_check(*o); };

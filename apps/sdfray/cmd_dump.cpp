@@ -66,7 +66,7 @@ int run_dump(const DumpOptions& o) {
 
 std::function<int()> add_dump(CLI::App& app) {
   auto o = std::make_shared<DumpOptions>();
-  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm)");
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm, .json)");
   app.add_option("-e,--expr", o->expr, "A shape expression instead of a file");
   app.add_flag("--tape", o->tape, "Print the tape (the default)");
   app.add_flag("--tree", o->tree, "Print the shape graph");

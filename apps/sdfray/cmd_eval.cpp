@@ -123,7 +123,7 @@ int run_eval(const EvalOptions& o) {
 
 std::function<int()> add_eval(CLI::App& app) {
   auto o = std::make_shared<EvalOptions>();
-  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm); `-` reads a scene from stdin");
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm, .json); `-` reads a scene from stdin");
   app.add_option("-e,--expr", o->expr, "A shape expression to evaluate instead of a file");
   app.add_option("--points", o->points, "Read points from this file instead of stdin");
   app.add_flag("--gradient", o->gradient, "Append the gradient (automatic differentiation)");

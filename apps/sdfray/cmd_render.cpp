@@ -183,7 +183,7 @@ int run_render(const RenderCliOptions& o) {
 
 std::function<int()> add_render(CLI::App& app) {
   auto o = std::make_shared<RenderCliOptions>();
-  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm); `-` reads a scene from stdin")->required();
+  app.add_option("scene", o->scene, "Scene file (.sdfr, .vm, .json); `-` reads a scene from stdin")->required();
   app.add_option("-o,--output", o->output, "Output image: .png or .ppm (default out.png)");
   app.add_option("--width", o->width, "Image width in pixels");
   app.add_option("--height", o->height, "Image height in pixels");

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "sdfray/scene/csg_import.hpp"
 #include "sdfray/scene/vm_import.hpp"
 
 namespace sdfray::cli {
@@ -23,6 +24,7 @@ LoadResult load_any(const std::string& path, const LoadOptions& opts) {
     return load_scene_text("<stdin>", ss.str(), opts);
   }
   if (ends_with(path, ".vm")) return load_vm_file(path);
+  if (ends_with(path, ".json")) return load_csg_json_file(path);
   return load_scene_file(path, opts);
 }
 

@@ -21,6 +21,7 @@ std::string_view node_kind_name(NodeKind kind) {
     case NodeKind::Transform: return "rotate";
     case NodeKind::Scale: return "scale";
     case NodeKind::ScaleAxes: return "scale";
+    case NodeKind::Affine: return "affine";
     case NodeKind::Mirror: return "mirror";
     case NodeKind::Reflect: return "reflect";
     case NodeKind::Twist: return "twist";
@@ -128,6 +129,27 @@ Bounds node_bounds(NodeKind kind, const std::vector<ShapePtr>& ch, const std::ve
         b = b.hull({p, p});
       }
       return flat(b);
+    }
+    case NodeKind::Affine: {
+      if (!c.finite()) return Bounds::everywhere();
+      // World points of the local box's corners: p = A^-1 (q - t), by the adjugate.
+      const double m[9] = {a[0], a[1], a[2], a[4], a[5], a[6], a[8], a[9], a[10]};
+      double inv[9] = {m[4] * m[8] - m[5] * m[7], m[2] * m[7] - m[1] * m[8], m[1] * m[5] - m[2] * m[4],
+                       m[5] * m[6] - m[3] * m[8], m[0] * m[8] - m[2] * m[6], m[2] * m[3] - m[0] * m[5],
+                       m[3] * m[7] - m[4] * m[6], m[1] * m[6] - m[0] * m[7], m[0] * m[4] - m[1] * m[3]};
+      const double det = m[0] * inv[0] + m[1] * inv[3] + m[2] * inv[6];
+      if (det == 0.0) return Bounds::everywhere();
+      Bounds b{vec3(Bounds::kInf), vec3(-Bounds::kInf)};
+      for (int i = 0; i < 8; ++i) {
+        vec3 q = c.corner(i);
+        const double d[3] = {q.x - a[3], q.y - a[7], q.z - a[11]};
+        vec3 p;
+        for (int r = 0; r < 3; ++r)
+          p[r] = static_cast<float>((inv[3 * r] * d[0] + inv[3 * r + 1] * d[1] + inv[3 * r + 2] * d[2]) / det);
+        b = b.hull({p, p});
+      }
+      // float rounding of the map: widen by a hair so the shape stays inside.
+      return flat(b.expanded(1e-5f * (1.f + std::max(length(b.lo), length(b.hi)))));
     }
     case NodeKind::Scale:
       return {c.lo * a[0], c.hi * a[0]};
@@ -238,6 +260,53 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
 ShapePtr make_material(ShapePtr child, int material, SourceLoc loc) {
   auto s = std::const_pointer_cast<Shape>(make_node(NodeKind::Material, {std::move(child)}, {}, loc));
   s->material = material;
+  return s;
+}
+
+void singular_values3(const double a[9], double out[3]) {
+  // Eigenvalues of the symmetric A^T A by cyclic Jacobi rotations; their roots are A's
+  // singular values.
+  double s[3][3];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) s[i][j] = a[i] * a[j] + a[3 + i] * a[3 + j] + a[6 + i] * a[6 + j];
+  for (int sweep = 0; sweep < 50; ++sweep) {
+    double off = s[0][1] * s[0][1] + s[0][2] * s[0][2] + s[1][2] * s[1][2];
+    if (off < 1e-30 * (s[0][0] * s[0][0] + s[1][1] * s[1][1] + s[2][2] * s[2][2]) || off == 0.0) break;
+    for (int p = 0; p < 2; ++p) {
+      for (int q = p + 1; q < 3; ++q) {
+        if (s[p][q] == 0.0) continue;
+        const double theta = (s[q][q] - s[p][p]) / (2.0 * s[p][q]);
+        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), sn = t * c;
+        for (int k = 0; k < 3; ++k) {  // S <- S J
+          const double kp = s[k][p], kq = s[k][q];
+          s[k][p] = c * kp - sn * kq;
+          s[k][q] = sn * kp + c * kq;
+        }
+        for (int k = 0; k < 3; ++k) {  // S <- J^T S
+          const double pk = s[p][k], qk = s[q][k];
+          s[p][k] = c * pk - sn * qk;
+          s[q][k] = sn * pk + c * qk;
+        }
+      }
+    }
+  }
+  double e[3] = {s[0][0], s[1][1], s[2][2]};
+  std::sort(e, e + 3, [](double x, double y) { return x > y; });
+  for (int i = 0; i < 3; ++i) out[i] = std::sqrt(std::max(e[i], 0.0));
+}
+
+ShapePtr make_affine(ShapePtr child, const float m[12], SourceLoc loc) {
+  const double a[9] = {m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]};
+  double sv[3];
+  singular_values3(a, sv);
+  if (!(sv[2] > 1e-12 * std::max(sv[0], 1.0))) return nullptr;
+  const bool rigid = std::fabs(sv[0] - 1.0) < 1e-6 && std::fabs(sv[2] - 1.0) < 1e-6;
+  std::vector<float> params(m, m + 12);
+  params.push_back(rigid ? 1.f : static_cast<float>(1.0 / sv[0]));
+  const bool child_exact = child->exact;
+  auto s = std::const_pointer_cast<Shape>(make_node(NodeKind::Affine, {std::move(child)}, std::move(params), loc));
+  s->exact = child_exact && rigid;
   return s;
 }
 
@@ -373,6 +442,13 @@ T eval_node(const Shape& s, const vec<3, T>& p) {
                   T(a[3]) * p.x + T(a[4]) * p.y + T(a[5]) * p.z,
                   T(a[6]) * p.x + T(a[7]) * p.y + T(a[8]) * p.z};
       return sub(*ch[0], q);
+    }
+    case NodeKind::Affine: {
+      vec<3, T> q{T(a[0]) * p.x + T(a[1]) * p.y + T(a[2]) * p.z + T(a[3]),
+                  T(a[4]) * p.x + T(a[5]) * p.y + T(a[6]) * p.z + T(a[7]),
+                  T(a[8]) * p.x + T(a[9]) * p.y + T(a[10]) * p.z + T(a[11])};
+      T d = sub(*ch[0], q);
+      return a[12] == 1.f ? d : d * T(a[12]);
     }
     case NodeKind::Scale:
       return sub(*ch[0], p * T(1.f / a[0])) * T(a[0]);

@@ -40,6 +40,7 @@ enum class NodeKind {
   Transform,           // params: 3x3 object_from_world, row-major (rotations)
   Scale,               // params: s (uniform)
   ScaleAxes,           // params: sx, sy, sz (a bound: the distance times min(s))
+  Affine,              // params: 3x4 local_from_world [A | t] row-major, then 1 / sigma_max(A)
   Mirror,              // params: unit n (3): the half-space n.p >= 0 and its image
   Reflect,             // params: unit n (3), h: the image across n.p + h = 0
   Twist,               // params: k
@@ -95,6 +96,14 @@ ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, Sour
 ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<float> params = {},
                    SourceLoc loc = {});
 ShapePtr make_material(ShapePtr child, int material, SourceLoc loc = {});
+// A general affine change of coordinates: the child is evaluated at q = A p + t (`m` is [A | t],
+// 3 x 4, row-major: local from world) and its value divided by sigma_max(A), the largest
+// singular value. |q - q'| <= sigma_max |p - p'|, so the local distance over sigma_max never
+// exceeds the world distance: a bound with the child's Lipschitz constant, exact when A is
+// orthogonal (a rigid map, sigma_max = sigma_min = 1). Returns null when A is singular.
+ShapePtr make_affine(ShapePtr child, const float m[12], SourceLoc loc = {});
+// The singular values of a 3 x 3 row-major matrix, largest first.
+void singular_values3(const double a[9], double out[3]);
 ShapePtr make_field(int dim, ExprPtr e, float lipschitz, bool declared, SourceLoc loc = {});
 ShapePtr make_warp(ShapePtr child, ExprPtr x, ExprPtr y, ExprPtr z, float lipschitz,
                    SourceLoc loc = {});
