@@ -143,7 +143,7 @@ class Importer {
     }
     for (size_t n = 0; n < kShown; ++n) out += step(sides[n]);
     out += fmt::format("...({} more)...", sides.size() - 2 * kShown);
-    for (size_t n = sides.size() - kShown; n < sides.size(); ++n) out += step(sides[n]);
+    for (size_t n = sides.size() - kShown; n < sides.size(); ++n) out += step(sides[n]) + (n == sides.size() - kShown);
     return out;
   }
 
