@@ -53,4 +53,21 @@ if [ -f "$models/prospero.vm" ]; then
     echo
   } >>"$md"
 fi
+for m in molecule trees; do
+  [ -f "$models/$m.json" ] || continue
+  "$bin" render "$models/$m.json" --width 640 --height 360 --quiet -o "$out/$m.png"
+  case $m in
+    molecule) what="1,001 spheres in a smooth-union tree 1,000 levels deep (k = 0.026), one colour" ;;
+    trees) what="186 bevelled, rounded boxes in a smooth-union tree, five colours" ;;
+  esac
+  {
+    echo "## $m.json"
+    echo
+    echo "<img src=\"gallery/$m.png\" width=\"640\" alt=\"$m\">"
+    echo
+    echo "\`sdfray render ../shared/bench-models/$m.json --width 640 --height 360\`: a CSG-JSON tree"
+    echo "([cli.md](cli.md#csg-json-trees)), $what, with the default camera and light of .json files."
+    echo
+  } >>"$md"
+done
 echo "wrote $md"

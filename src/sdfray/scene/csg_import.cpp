@@ -279,7 +279,7 @@ class Importer {
     if (linear_identity) {
       if (m[3] == 0.f && m[7] == 0.f && m[11] == 0.f) return s;
       // q = p + t: the child translated by -t.
-      return make_node(NodeKind::Translate, {std::move(s)}, {-m[3], -m[7], -m[11]});
+      return make_node(NodeKind::Translate, {std::move(s)}, {0.f - m[3], 0.f - m[7], 0.f - m[11]});
     }
     return make_affine(std::move(s), m);
   }
