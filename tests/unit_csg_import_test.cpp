@@ -325,44 +325,80 @@ TEST(UnitCsgImport, ErrorMessages) {
        "bad.json:2:15: error: malformed JSON: syntax error while parsing object key - unexpected ','; expected string literal\n"
        "    2 |   \"radius\": 1,,\n"
        "      |               ^\n"},
-      {"not_object", "[1, 2]", "bad.json: error: root: a node must be an object, got an array of 2\n"},
+      {"not_object", "[1, 2]", "bad.json:1:1: error: root: a node must be an object, got an array of 2\n"
+       "    1 | [1, 2]\n"
+       "      | ^\n"},
       {"no_matrix", R"({"nodeType":"primitive","primitiveType":"sphere","radius":1})",
-       "bad.json: error: root: missing key `matrix`\n"},
+       "bad.json:1:1: error: root: missing key `matrix`\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1}\n"
+       "      | ^\n"},
       {"short_matrix", R"({"nodeType":"primitive","primitiveType":"sphere","radius":1,"matrix":[1,0,0,0,0,1,0,0,0,0,1]})",
-       "bad.json: error: root.matrix: expected an array of 12 numbers, got an array of 11\n"},
+       "bad.json:1:70: error: root.matrix: expected an array of 12 numbers, got an array of 11\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,0,0,1,0,0,0,0,1]}\n"
+       "      |                                                                      ^\n"},
       {"matrix_string", R"({"nodeType":"primitive","primitiveType":"sphere","radius":1,"matrix":[1,0,0,"x",0,1,0,0,0,0,1,0]})",
-       "bad.json: error: root.matrix[3]: expected a number, got the string \"x\"\n"},
+       "bad.json:1:77: error: root.matrix[3]: expected a number, got the string \"x\"\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,\"x\",0,1,0,0,0,0,1,0]}\n"
+       "      |                                                                             ^~~\n"},
       {"matrix_huge", R"({"nodeType":"primitive","primitiveType":"sphere","radius":1,"matrix":[1,0,0,1e300,0,1,0,0,0,0,1,0]})",
-       "bad.json: error: root.matrix[3]: 1e+300 is not a finite number\n"},
+       "bad.json:1:77: error: root.matrix[3]: 1e+300 is not a finite number\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,1e300,0,1,0,0,0,0,1,0]}\n"
+       "      |                                                                             ^~~~~\n"},
       {"singular", R"({"nodeType":"primitive","primitiveType":"sphere","radius":1,"matrix":[1,0,0,0,0,0,0,0,0,0,1,0]})",
-       "bad.json: error: root.matrix: the linear part of the matrix is singular\n"},
+       "bad.json:1:70: error: root.matrix: the linear part of the matrix is singular\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,0,0,0,0,0,0,0,1,0]}\n"
+       "      |                                                                      ^\n"},
       {"no_radius", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"matrix\":" + I + "}",
-       "bad.json: error: root: missing key `radius`\n"},
+       "bad.json:1:1: error: root: missing key `radius`\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      | ^\n"},
       {"radius_string", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":\"1\",\"matrix\":" + I + "}",
-       "bad.json: error: root.radius: expected a number, got the string \"1\"\n"},
+       "bad.json:1:59: error: root.radius: expected a number, got the string \"1\"\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":\"1\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |                                                           ^~~\n"},
       {"negative_radius", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":-1,\"matrix\":" + I + "}",
-       "bad.json: error: root.radius: must be >= 0, got -1\n"},
+       "bad.json:1:59: error: root.radius: must be >= 0, got -1\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":-1,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |                                                           ^~\n"},
       {"unknown_primitive", "{\"nodeType\":\"primitive\",\"primitiveType\":\"spher\",\"radius\":1,\"matrix\":" + I + "}",
-       "bad.json: error: root.primitiveType: unknown primitive \"spher\" (sphere, box, cylinder or cone); did you mean `sphere`?\n"},
+       "bad.json:1:41: error: root.primitiveType: unknown primitive \"spher\" (sphere, box, cylinder or cone); did you mean `sphere`?\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"spher\",\"radius\":1,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |                                         ^~~~~~~\n"},
       {"unknown_node", "{\"nodeType\":\"group\",\"matrix\":" + I + "}",
-       "bad.json: error: root.nodeType: unknown node type \"group\" (primitive or binaryOperator)\n"},
+       "bad.json:1:13: error: root.nodeType: unknown node type \"group\" (primitive or binaryOperator)\n"
+       "    1 | {\"nodeType\":\"group\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |             ^~~~~~~\n"},
       {"unknown_blend", binary("xor", 0, sphere(1), sphere(1)),
-       "bad.json: error: root.blendMode: unknown blend mode \"xor\" (union, sub or inter)\n"},
+       "bad.json:1:42: error: root.blendMode: unknown blend mode \"xor\" (union, sub or inter)\n"
+       "    1 | {\"nodeType\":\"binaryOperator\",\"blendMode\":\"xor\",\"blendRadius\":0,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0],...\n"
+       "      |                                          ^~~~~\n"},
       {"negative_blend", binary("union", -0.1, sphere(1), sphere(1)),
-       "bad.json: error: root.blendRadius: must be >= 0, got -0.1\n"},
+       "bad.json:1:64: error: root.blendRadius: must be >= 0, got -0.1\n"
+       "    1 | ...binaryOperator\",\"blendMode\":\"union\",\"blendRadius\":-0.1,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0],\"leftChi...\n"
+       "      |                                                      ^~~~\n"},
       {"no_child", "{\"nodeType\":\"binaryOperator\",\"blendMode\":\"union\",\"blendRadius\":0,\"matrix\":" + I +
                        ",\"leftChild\":" + sphere(1) + "}",
-       "bad.json: error: root: missing key `rightChild`\n"},
+       "bad.json:1:1: error: root: missing key `rightChild`\n"
+       "    1 | {\"nodeType\":\"binaryOperator\",\"blendMode\":\"union\",\"blendRadius\":0,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0...\n"
+       "      | ^\n"},
       {"nested", binary("union", 0, binary("sub", 0, sphere(1), "{\"nodeType\":\"primitive\",\"matrix\":" + I + "}"),
                         sphere(1)),
-       "bad.json: error: root.leftChild.rightChild: missing key `primitiveType`\n"},
+       "bad.json:1:354: error: root.leftChild.rightChild: missing key `primitiveType`\n"
+       "    1 | ...matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]},\"rightChild\":{\"nodeType\":\"primitive\",\"matrix\":[1,0,0,0, 0,1,0,0...\n"
+       "      |                                                      ^\n"},
       {"box_sides", "{\"nodeType\":\"primitive\",\"primitiveType\":\"box\",\"sides\":[1,1],\"matrix\":" + I + "}",
-       "bad.json: error: root.sides: expected an array of 3 numbers, got an array of 2\n"},
+       "bad.json:1:55: error: root.sides: expected an array of 3 numbers, got an array of 2\n"
+       "    1 | {\"nodeType\":\"primitive\",\"primitiveType\":\"box\",\"sides\":[1,1],\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |                                                       ^\n"},
       {"box_round", "{\"nodeType\":\"primitive\",\"primitiveType\":\"box\",\"sides\":[1,1,1],\"bevel\":[0,0,0,0],"
                     "\"round_x\":0.6,\"round_y\":0,\"matrix\":" + I + "}",
-       "bad.json: error: root.round_x: must be at most half of sides[1] (0.5), got 0.6\n"},
+       "bad.json:1:91: error: root.round_x: must be at most half of sides[1] (0.5), got 0.6\n"
+       "    1 | ...\"box\",\"sides\":[1,1,1],\"bevel\":[0,0,0,0],\"round_x\":0.6,\"round_y\":0,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,...\n"
+       "      |                                                      ^~~\n"},
       {"color", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":" + I + "}",
-       "bad.json: error: root.color: expected an array of 3 numbers, got the string \"red\"\n"},
+       "bad.json:1:69: error: root.color: expected an array of 3 numbers, got the string \"red\"\n"
+       "    1 | ...:\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |                                                             ^~~~~\n"},
   };
   for (const ErrorCase& c : cases) {
     LoadResult r = load_csg_json_text("bad.json", c.text);
@@ -377,9 +413,11 @@ TEST(UnitCsgImport, DeepPathsAreShortened) {
   for (int i = 0; i < 20; ++i) text = binary("union", 0, text, sphere(1));
   LoadResult r = load_csg_json_text("deep.json", text);
   ASSERT_FALSE(r.scene);
-  EXPECT_EQ(r.error->format(),
-            "deep.json: error: root.leftChild.leftChild.leftChild...(14 more)...leftChild.leftChild.leftChild: "
-            "missing key `radius`\n");
+  const size_t at = text.find("{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"matrix\"");
+  const std::string first = r.error->format().substr(0, r.error->format().find('\n') + 1);
+  EXPECT_EQ(first, "deep.json:1:" + std::to_string(at + 1) +
+                       ": error: root.leftChild.leftChild.leftChild...(14 more)...leftChild.leftChild.leftChild: "
+                       "missing key `radius`\n");
 }
 
 TEST(UnitCsgImport, CliExitCodes) {
@@ -390,7 +428,7 @@ TEST(UnitCsgImport, CliExitCodes) {
   std::ofstream(good) << sphere(1, translate(-2, 0, 0));
   test::RunResult r = test::run("echo 2 0 0 | " + bin + " eval " + bad);
   EXPECT_EQ(r.status, 65) << r.out;
-  EXPECT_EQ(r.out, bad + ": error: root: missing key `matrix`\n");
+  EXPECT_EQ(r.out, bad + ":1:1: error: root: missing key `matrix`\n    1 | {\"nodeType\": 3}\n      | ^\n");
   r = test::run("echo 0 0 0 | " + bin + " eval " + dir + "/csg_missing.json");
   EXPECT_EQ(r.status, 66) << r.out;
   EXPECT_NE(r.out.find("cannot open the file"), std::string::npos) << r.out;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -63,6 +64,81 @@ const PrimitiveDef& find3(std::string_view name, size_t nparams) {
   throw std::logic_error(fmt::format("the catalog has no 3D `{}`", name));
 }
 
+// A cursor over JSON text already known to be valid: finds an object's member or an array's
+// element by skipping the values before it (nesting counted, not recursed into).
+struct JsonCursor {
+  const std::string& t;
+  size_t i = 0;
+
+  void ws() {
+    while (i < t.size() && (t[i] == ' ' || t[i] == '\t' || t[i] == '\n' || t[i] == '\r')) ++i;
+  }
+  bool string(std::string* out) {
+    if (i >= t.size() || t[i] != '"') return false;
+    for (++i; i < t.size() && t[i] != '"'; ++i) {
+      if (t[i] == '\\') ++i;  // the escaped character is not the end
+      if (out && i < t.size()) out->push_back(t[i]);
+    }
+    if (i >= t.size()) return false;
+    ++i;
+    return true;
+  }
+  bool skip() {
+    ws();
+    if (i >= t.size()) return false;
+    if (t[i] == '"') return string(nullptr);
+    if (t[i] != '{' && t[i] != '[') {
+      while (i < t.size() && std::string_view(",}] \t\r\n").find(t[i]) == std::string_view::npos) ++i;
+      return true;
+    }
+    int depth = 0;
+    do {
+      if (t[i] == '"') {
+        if (!string(nullptr)) return false;
+        continue;
+      }
+      if (t[i] == '{' || t[i] == '[') ++depth;
+      if (t[i] == '}' || t[i] == ']') --depth;
+      ++i;
+    } while (depth > 0 && i < t.size());
+    return depth == 0;
+  }
+  // At an object: moves to the value of `key`.
+  bool member(std::string_view key) {
+    ws();
+    if (i >= t.size() || t[i] != '{') return false;
+    ++i;
+    for (;;) {
+      ws();
+      std::string k;
+      if (!string(&k)) return false;
+      ws();
+      if (i >= t.size() || t[i] != ':') return false;
+      ++i;
+      ws();
+      if (k == key) return true;
+      if (!skip()) return false;
+      ws();
+      if (i >= t.size() || t[i] != ',') return false;
+      ++i;
+    }
+  }
+  // At an array: moves to element n.
+  bool element(size_t n) {
+    ws();
+    if (i >= t.size() || t[i] != '[') return false;
+    ++i;
+    for (size_t k = 0; k < n; ++k) {
+      if (!skip()) return false;
+      ws();
+      if (i >= t.size() || t[i] != ',') return false;
+      ++i;
+    }
+    ws();
+    return true;
+  }
+};
+
 // One node of the document, checked, with where its children are.
 struct Item {
   const json* j = nullptr;
@@ -109,11 +185,9 @@ class Importer {
   std::vector<Item> items_;
   std::map<std::array<float, 3>, int> colours_;
 
-  [[noreturn]] void parse_failure(const json::parse_error& e) {
-    // nlohmann's byte is 1-based, at the character that stopped the parse.
-    const size_t byte = std::min<size_t>(e.byte == 0 ? 0 : e.byte - 1, src_.text().size());
+  std::pair<int, int> line_col(size_t byte) const {
     int line = 1, col = 1;
-    for (size_t i = 0; i < byte; ++i) {
+    for (size_t i = 0; i < byte && i < src_.text().size(); ++i) {
       if (src_.text()[i] == '\n') {
         ++line;
         col = 1;
@@ -121,6 +195,13 @@ class Importer {
         ++col;
       }
     }
+    return {line, col};
+  }
+
+  [[noreturn]] void parse_failure(const json::parse_error& e) {
+    // nlohmann's byte is 1-based, at the character that stopped the parse.
+    const size_t byte = std::min<size_t>(e.byte == 0 ? 0 : e.byte - 1, src_.text().size());
+    auto [line, col] = line_col(byte);
     std::string what = e.what();
     // "[json.exception.parse_error.101] parse error at line 1, column 5: syntax error ...".
     size_t colon = what.find(": ");
@@ -147,11 +228,40 @@ class Importer {
     return out;
   }
 
+  // Where node i (or its `key`, `key[n]`) is in the text: the parsed tree keeps no positions, so
+  // the path is followed through the text again, without recursion.
+  struct Span {
+    size_t begin = 0, end = 0;
+  };
+  std::optional<Span> locate(int i, std::string_view key) const {
+    std::vector<char> sides;
+    for (int n = i; n >= 0 && items_[n].parent >= 0; n = items_[n].parent) sides.push_back(items_[n].side);
+    JsonCursor c{src_.text()};
+    c.ws();
+    for (auto s = sides.rbegin(); s != sides.rend(); ++s)
+      if (!c.member(*s == 'L' ? "leftChild" : "rightChild")) return std::nullopt;
+    if (!key.empty()) {
+      const size_t bracket = key.find('[');
+      if (!c.member(key.substr(0, bracket))) return std::nullopt;
+      if (bracket != std::string_view::npos && !c.element(std::stoul(std::string(key.substr(bracket + 1)))))
+        return std::nullopt;
+    }
+    Span span{c.i, c.i + 1};
+    const char first = c.i < c.t.size() ? c.t[c.i] : '{';
+    if (first != '{' && first != '[' && c.skip()) span.end = c.i;  // a scalar: underline it all
+    return span;
+  }
+
   [[noreturn]] void fail(int i, std::string_view key, const std::string& message) const {
+    std::string text = key.empty() ? fmt::format("{}: {}", path(i), message)
+                                   : fmt::format("{}.{}: {}", path(i), key, message);
+    if (std::optional<Span> at = locate(i, key)) {
+      auto [line, col] = line_col(at->begin);
+      src_.fail(line, col, static_cast<int>(std::min<size_t>(at->end - at->begin, 40)), std::move(text));
+    }
     Diagnostic d;
     d.file = src_.name();
-    d.message = key.empty() ? fmt::format("{}: {}", path(i), message)
-                            : fmt::format("{}.{}: {}", path(i), key, message);
+    d.message = std::move(text);
     throw LangError(std::move(d));
   }
 
