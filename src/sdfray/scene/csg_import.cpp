@@ -8,8 +8,8 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "sdfray/shapes/primitives.hpp"
@@ -56,7 +56,9 @@ const PrimitiveDef kCsgBox = {
     &CsgBox::f<float>,
     &CsgBox::f<Dual>,
     &CsgBox::f<Sym>,
-    [](const float* a) { return Bounds::centered({a[0], a[1], a[2]}); }};
+    [](const float* a) {
+      return Bounds::centered({a[0], a[1], a[2]});
+    }};
 
 const PrimitiveDef& find3(std::string_view name, size_t nparams) {
   for (const PrimitiveDef* d : find_primitives(name))
@@ -88,7 +90,8 @@ struct JsonCursor {
     if (i >= t.size()) return false;
     if (t[i] == '"') return string(nullptr);
     if (t[i] != '{' && t[i] != '[') {
-      while (i < t.size() && std::string_view(",}] \t\r\n").find(t[i]) == std::string_view::npos) ++i;
+      while (i < t.size() && std::string_view(",}] \t\r\n").find(t[i]) == std::string_view::npos)
+        ++i;
       return true;
     }
     int depth = 0;
@@ -213,7 +216,8 @@ class Importer {
   // `root.leftChild.rightChild`; the middle of a very deep path elided.
   std::string path(int i) const {
     std::vector<char> sides;
-    for (int n = i; n >= 0 && items_[n].parent >= 0; n = items_[n].parent) sides.push_back(items_[n].side);
+    for (int n = i; n >= 0 && items_[n].parent >= 0; n = items_[n].parent)
+      sides.push_back(items_[n].side);
     std::reverse(sides.begin(), sides.end());
     auto step = [](char s) { return s == 'L' ? ".leftChild" : ".rightChild"; };
     std::string out = "root";
@@ -224,7 +228,8 @@ class Importer {
     }
     for (size_t n = 0; n < kShown; ++n) out += step(sides[n]);
     out += fmt::format("...({} more)...", sides.size() - 2 * kShown);
-    for (size_t n = sides.size() - kShown; n < sides.size(); ++n) out += step(sides[n]) + (n == sides.size() - kShown);
+    for (size_t n = sides.size() - kShown; n < sides.size(); ++n)
+      out += step(sides[n]) + (n == sides.size() - kShown);
     return out;
   }
 
@@ -235,7 +240,8 @@ class Importer {
   };
   std::optional<Span> locate(int i, std::string_view key) const {
     std::vector<char> sides;
-    for (int n = i; n >= 0 && items_[n].parent >= 0; n = items_[n].parent) sides.push_back(items_[n].side);
+    for (int n = i; n >= 0 && items_[n].parent >= 0; n = items_[n].parent)
+      sides.push_back(items_[n].side);
     JsonCursor c{src_.text()};
     c.ws();
     for (auto s = sides.rbegin(); s != sides.rend(); ++s)
@@ -243,7 +249,8 @@ class Importer {
     if (!key.empty()) {
       const size_t bracket = key.find('[');
       if (!c.member(key.substr(0, bracket))) return std::nullopt;
-      if (bracket != std::string_view::npos && !c.element(std::stoul(std::string(key.substr(bracket + 1)))))
+      if (bracket != std::string_view::npos &&
+          !c.element(std::stoul(std::string(key.substr(bracket + 1)))))
         return std::nullopt;
     }
     Span span{c.i, c.i + 1};
@@ -257,7 +264,8 @@ class Importer {
                                    : fmt::format("{}.{}: {}", path(i), key, message);
     if (std::optional<Span> at = locate(i, key)) {
       auto [line, col] = line_col(at->begin);
-      src_.fail(line, col, static_cast<int>(std::min<size_t>(at->end - at->begin, 40)), std::move(text));
+      src_.fail(line, col, static_cast<int>(std::min<size_t>(at->end - at->begin, 40)),
+                std::move(text));
     }
     Diagnostic d;
     d.file = src_.name();
@@ -281,18 +289,21 @@ class Importer {
 
   float number(int i, const json& obj, const char* key, bool non_negative) const {
     float x = number(i, member(i, obj, key), key);
-    if (non_negative && x < 0.f) fail(i, key, fmt::format("must be >= 0, got {}", member(i, obj, key).dump()));
+    if (non_negative && x < 0.f)
+      fail(i, key, fmt::format("must be >= 0, got {}", member(i, obj, key).dump()));
     return x;
   }
 
-  std::vector<float> numbers(int i, const json& obj, const char* key, size_t count, bool non_negative) const {
+  std::vector<float> numbers(int i, const json& obj, const char* key, size_t count,
+                             bool non_negative) const {
     const json& v = member(i, obj, key);
     if (!v.is_array() || v.size() != count)
       fail(i, key, fmt::format("expected an array of {} numbers, got {}", count, describe(v)));
     std::vector<float> out;
     for (size_t n = 0; n < count; ++n) {
       float x = number(i, v[n], fmt::format("{}[{}]", key, n));
-      if (non_negative && x < 0.f) fail(i, fmt::format("{}[{}]", key, n), fmt::format("must be >= 0, got {}", v[n].dump()));
+      if (non_negative && x < 0.f)
+        fail(i, fmt::format("{}[{}]", key, n), fmt::format("must be >= 0, got {}", v[n].dump()));
       out.push_back(x);
     }
     return out;
@@ -343,7 +354,9 @@ class Importer {
         std::vector<float> b = numbers(i, j, "bevel", 4, true);
         float top = number(i, j, "round_x", true), bottom = number(i, j, "round_y", true);
         for (float r : {top, bottom})
-          if (r > 0.5f * s[1]) fail(i, r == top ? "round_x" : "round_y", fmt::format("must be at most half of sides[1] ({:g}), got {:g}", 0.5f * s[1], r));
+          if (r > 0.5f * s[1])
+            fail(i, r == top ? "round_x" : "round_y",
+                 fmt::format("must be at most half of sides[1] ({:g}), got {:g}", 0.5f * s[1], r));
         it.prim = &kCsgBox;
         it.params = {0.5f * s[0], 0.5f * s[1], 0.5f * s[2], b[0], b[1], b[2], b[3], top, bottom};
       } else if (prim == "cylinder") {
@@ -371,21 +384,24 @@ class Importer {
       } else if (mode == "inter") {
         it.op = smooth ? NodeKind::SmoothIntersection : NodeKind::Intersection;
       } else {
-        fail(i, "blendMode", fmt::format("unknown blend mode \"{}\" (union, sub or inter){}", mode,
-                                         did_you_mean(mode, {"union", "sub", "inter"})));
+        fail(i, "blendMode",
+             fmt::format("unknown blend mode \"{}\" (union, sub or inter){}", mode,
+                         did_you_mean(mode, {"union", "sub", "inter"})));
       }
       member(i, j, "leftChild");
       member(i, j, "rightChild");
     } else {
-      fail(i, "nodeType", fmt::format("unknown node type \"{}\" (primitive or binaryOperator){}", type,
-                                      did_you_mean(type, {"primitive", "binaryOperator"})));
+      fail(i, "nodeType",
+           fmt::format("unknown node type \"{}\" (primitive or binaryOperator){}", type,
+                       did_you_mean(type, {"primitive", "binaryOperator"})));
     }
   }
 
   ShapePtr place(const Item& it, ShapePtr s) const {
     const float* m = it.m;
-    const bool linear_identity = m[0] == 1.f && m[1] == 0.f && m[2] == 0.f && m[4] == 0.f && m[5] == 1.f &&
-                                 m[6] == 0.f && m[8] == 0.f && m[9] == 0.f && m[10] == 1.f;
+    const bool linear_identity = m[0] == 1.f && m[1] == 0.f && m[2] == 0.f && m[4] == 0.f &&
+                                 m[5] == 1.f && m[6] == 0.f && m[8] == 0.f && m[9] == 0.f &&
+                                 m[10] == 1.f;
     if (linear_identity) {
       if (m[3] == 0.f && m[7] == 0.f && m[11] == 0.f) return s;
       // q = p + t: the child translated by -t.
@@ -434,7 +450,8 @@ class Importer {
       } else {
         std::vector<float> params;
         if (it.k > 0.f) params.push_back(it.k);
-        s = make_node(it.op, {std::move(shapes[it.left]), std::move(shapes[it.right])}, std::move(params));
+        s = make_node(it.op, {std::move(shapes[it.left]), std::move(shapes[it.right])},
+                      std::move(params));
       }
       s = place(it, std::move(s));
       if (!s) fail(*n, "matrix", "the linear part of the matrix is singular");
@@ -457,7 +474,8 @@ class Importer {
     auto vec_of = [&](const json& v, const char* key) {
       if (!v.is_array() || v.size() != 3)
         fail(0, key, fmt::format("expected an array of 3 numbers, got {}", describe(v)));
-      return vec3{number(0, v[0], fmt::format("{}[0]", key)), number(0, v[1], fmt::format("{}[1]", key)),
+      return vec3{number(0, v[0], fmt::format("{}[0]", key)),
+                  number(0, v[1], fmt::format("{}[1]", key)),
                   number(0, v[2], fmt::format("{}[2]", key))};
     };
     if (lo_it != doc.end() && hi_it != doc.end()) {
@@ -491,7 +509,8 @@ class Importer {
 
 const PrimitiveDef& csg_box_primitive() { return kCsgBox; }
 
-LoadResult load_csg_json_text(const std::string& name, const std::string& text, CsgImportInfo* info) {
+LoadResult load_csg_json_text(const std::string& name, const std::string& text,
+                              CsgImportInfo* info) {
   // The document's tree and the shape graph are walked iteratively, but freeing them (and the
   // evaluations that follow) recurse once per level: a big stack keeps any depth safe.
   LoadResult result;

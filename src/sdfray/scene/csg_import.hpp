@@ -26,7 +26,8 @@ struct CsgImportInfo {
 };
 
 LoadResult load_csg_json_file(const std::string& path, CsgImportInfo* info = nullptr);
-LoadResult load_csg_json_text(const std::string& name, const std::string& text, CsgImportInfo* info = nullptr);
+LoadResult load_csg_json_text(const std::string& name, const std::string& text,
+                              CsgImportInfo* info = nullptr);
 
 // The importer's box: half-sizes (hx, hy, hz), the corner radii of its xz section (x > 0, z > 0;
 // x > 0, z <= 0; x <= 0, z > 0; x <= 0, z <= 0), and the edge rounding above and below y = 0.
