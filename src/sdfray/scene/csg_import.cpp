@@ -179,6 +179,12 @@ class Importer {
       result.scene = std::move(scene);
     } catch (const LangError& e) {
       result.error = e.diag;
+    } catch (const json::exception& e) {
+      // Not expected after a successful parse; reported rather than let through.
+      Diagnostic d;
+      d.file = src_.name();
+      d.message = fmt::format("malformed JSON: {}", e.what());
+      result.error = d;
     }
     return result;
   }
