@@ -139,6 +139,52 @@ TEST(UnitCsgImport, ScaledNodesAreBounds) {
   EXPECT_GE(e.scene.shape->bounds.hi.y, 1.f);
 }
 
+TEST(UnitCsgImport, SingularValues) {
+  // diag(3, 2, 1) turned by 90 degrees about z on the left: the same singular values.
+  const double a[9] = {0, -2, 0, 3, 0, 0, 0, 0, 1};
+  double sv[3];
+  singular_values3(a, sv);
+  EXPECT_NEAR(sv[0], 3.0, 1e-12);
+  EXPECT_NEAR(sv[1], 2.0, 1e-12);
+  EXPECT_NEAR(sv[2], 1.0, 1e-12);
+  // A shear [[1, 1], [0, 1]] (and 1 on z): sigma = (sqrt 5 +- 1) / 2.
+  const double sh[9] = {1, 1, 0, 0, 1, 0, 0, 0, 1};
+  singular_values3(sh, sv);
+  EXPECT_NEAR(sv[0], (std::sqrt(5.0) + 1) / 2, 1e-12);
+  EXPECT_NEAR(sv[1], 1.0, 1e-12);
+  EXPECT_NEAR(sv[2], (std::sqrt(5.0) - 1) / 2, 1e-12);
+}
+
+TEST(UnitCsgImport, GeneralMatricesKeepTheLipschitzBound) {
+  // Random affine maps of a box: the field, divided by sigma_max, never changes faster than
+  // the distance between the points (without the division it would, by up to sigma_max).
+  std::mt19937_64 rng(0xAFF1AE);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  double steepest = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::ostringstream m;
+    m << "[";
+    for (int k = 0; k < 12; ++k) m << (k ? "," : "") << u(rng);
+    m << "]";
+    LoadResult r = load_csg_json_text(
+        "affine.json", R"({"nodeType":"primitive","primitiveType":"box","sides":[1,0.6,0.8],)"
+                       R"("bevel":[0.1,0.1,0.1,0.1],"round_x":0.1,"round_y":0.1,"matrix":)" + m.str() + "}");
+    if (!r) continue;  // a singular draw
+    const Tape tape = compile(*r.scene);
+    PointEvaluator pe(tape);
+    for (int i = 0; i < 200; ++i) {
+      vec3 p{float(u(rng)), float(u(rng)), float(u(rng))};
+      vec3 q = p + vec3{float(u(rng)), float(u(rng)), float(u(rng))} * 0.05f;
+      const float dist = length(p - q);
+      if (dist < 1e-3f) continue;
+      const double ratio = std::fabs(pe.eval(p) - pe.eval(q)) / dist;
+      steepest = std::max(steepest, ratio);
+    }
+  }
+  EXPECT_LE(steepest, 1.0 + 1e-3);
+  EXPECT_GT(steepest, 0.5);  // the maps do stretch: the test can see a slope
+}
+
 TEST(UnitCsgImport, RotatedCylinderIsExact) {
   // local = (-y, x, z): the cylinder's axis (local y) is the world x axis.
   Loaded m(R"({"nodeType":"primitive","primitiveType":"cylinder","height":2,"radius":0.5,)"
