@@ -5,7 +5,8 @@ sdfray_test(sdfray_render_tests
   ${CMAKE_SOURCE_DIR}/tests/golden_test.cpp
   ${CMAKE_SOURCE_DIR}/tests/reference_test.cpp
   ${CMAKE_SOURCE_DIR}/tests/check_test.cpp
-  ${CMAKE_SOURCE_DIR}/tests/aov_test.cpp)
+  ${CMAKE_SOURCE_DIR}/tests/aov_test.cpp
+  ${CMAKE_SOURCE_DIR}/tests/prune_test.cpp)
 
 # The scalar C++ port of the thesis scene, built from ../shared when it is there. The reference
 # test fails with a clear message when it is not.

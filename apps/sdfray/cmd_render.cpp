@@ -26,7 +26,7 @@ struct RenderCliOptions {
   int threads = 0;
   std::optional<float> time;
   std::vector<std::string> sets, aovs;
-  bool stats = false, json = false, quiet = false, no_prune = false;
+  bool stats = false, json = false, quiet = false, no_prune = false, prune = false;
 };
 
 const char* reason_name(int r) { return r == 0 ? "hit" : r == 1 ? "max distance" : "max steps"; }
@@ -135,7 +135,8 @@ int run_render(const RenderCliOptions& o) {
   RenderOptions ro;
   ro.threads = o.threads;
   ro.aovs = aovs;
-  ro.prune = !o.no_prune;
+  if (o.no_prune && o.prune) return report_usage("--prune and --no-prune contradict each other");
+  ro.prune = o.no_prune ? RenderOptions::Prune::Off : o.prune ? RenderOptions::Prune::On : RenderOptions::Prune::Auto;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
   if (bar) {
@@ -223,7 +224,7 @@ int run_render(const RenderCliOptions& o) {
                        st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
     else
-      s += "pruning   off: the whole tape everywhere\n";
+      s += "pruning   none: the whole tape everywhere\n";
     s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
                                               field.lipschitz.estimated ? " estimated" : "")
@@ -265,6 +266,7 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");
   app.add_flag("--json", o->json, "Print the statistics as JSON");
   app.add_flag("--quiet", o->quiet, "No progress bar");
+  app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for 3D scenes too (the default: 2D only)");
   app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no spatial index of pruned tapes; same image)");
   return [o] { return run_render(*o); };
 }

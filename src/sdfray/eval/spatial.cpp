@@ -52,86 +52,93 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   if (dim_ == 2) lo_.z = 0.f;
 
   std::unordered_map<std::string, uint32_t> index;
+  size_t stored = 0;  // instructions in the interned tapes
   tapes_.push_back(full);
   index.emplace(key_of(full), 0u);
   auto intern = [&](Tape&& t) -> uint32_t {
     std::string k = key_of(t);
     auto it = index.find(k);
     if (it != index.end()) return it->second;
+    stored += t.code.size();
     tapes_.push_back(std::move(t));
     uint32_t id = static_cast<uint32_t>(tapes_.size() - 1);
     index.emplace(std::move(k), id);
     return id;
   };
 
-  // The octree, breadth first. A cell covers finest cells [i, i + 2^(depth_max - depth)) per
-  // axis; its box for the interval is widened by a little more than the rounding of the lookup
-  // (which maps a point to a cell in float arithmetic), so a point always lies in the box of
-  // the cell it is looked up in.
-  struct Work {
-    uint32_t cell;
-    uint32_t i[3];
-    int depth;
-    size_t parent_size;
-  };
+  // The octree, depth first, so that only the leaves' tapes are kept. A cell covers finest
+  // cells [i, i + 2^(depth_max - depth)) per axis; its box for the interval is widened by a
+  // little more than the rounding of the lookup (which maps a point to a cell in float
+  // arithmetic), so a point always lies in the box of the cell it is looked up in.
   std::vector<Cell> cells(1);
-  std::deque<Work> queue;
-  queue.push_back({0, {0, 0, 0}, 0, full.code.size() + 1});
   const int fan = dim_ == 3 ? 8 : 4;
   Simplifier simplifier;
-  Tape scratch;
   size_t leaf_total = 0;
-  std::vector<uint32_t> cell_tape(1, 0);
-  while (!queue.empty()) {
-    Work w = queue.front();
-    queue.pop_front();
-    const uint32_t span = 1u << (depth_max - w.depth);
+  // `parent_id`: the parent's tape id, interned on first need (UINT32_MAX until then).
+  auto build = [&](auto& self, uint32_t cell_index, const uint32_t* i, int depth, const Tape& parent,
+                   uint32_t* parent_id) -> void {
+    const uint32_t span = 1u << (depth_max - depth);
     Interval box[3];
     for (int a = 0; a < 3; ++a) {
       if (a == 2 && dim_ == 2) {
         box[a] = {0.f, 0.f, false};
         continue;
       }
-      const float lo = region.lo[a] + static_cast<float>(w.i[a]) * cell[a];
-      const float hi = region.lo[a] + static_cast<float>(w.i[a] + span) * cell[a];
+      const float lo = region.lo[a] + static_cast<float>(i[a]) * cell[a];
+      const float hi = region.lo[a] + static_cast<float>(i[a] + span) * cell[a];
       const float pad = 1e-3f * cell[a] + 4e-6f * std::max(std::fabs(lo), std::fabs(hi));
       box[a] = {lo - pad, hi + pad, false};
     }
-    const Tape& parent = tapes_[cell_tape[w.cell]];
     IntervalEvaluator iv(parent);
-    Interval r = iv.eval(box[0], box[1], box[2]);
+    const Interval r = iv.eval(box[0], box[1], box[2]);
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
-    simplifier.run(parent, iv.choices().data(), &scratch);
-    const uint32_t tape = scratch.code.size() < parent.code.size() ? intern(std::move(scratch)) : cell_tape[w.cell];
-    scratch = Tape{};
-    cell_tape[w.cell] = tape;
-    cells[w.cell].value = tape | sign;
-    stats_.depth = std::max(stats_.depth, w.depth);
-    const size_t n = tapes_[tape].code.size();
-    // Split while it pays: the tape is still long, has choices left, and either got shorter
-    // here or the cell is still coarse (a choice may only be decided further down).
-    const bool progress = n < w.parent_size || w.depth < options.min_depth;
-    const bool split = sign == 0 && w.depth < depth_max && n > options.leaf_size && progress &&
-                       has_choice(tapes_[tape]) && cells.size() + fan <= options.max_cells;
+    Tape mine;
+    simplifier.run(parent, iv.choices().data(), &mine);
+    const bool shrank = mine.code.size() < parent.code.size();
+    const Tape& t = shrank ? mine : parent;
+    const size_t n = t.code.size();
+    stats_.depth = std::max(stats_.depth, depth);
+    // Split while it pays: the tape is still long and has choices left, and the cell may hold
+    // the surface (its sign is undecided), or its tape got shorter here, or the cell is still
+    // coarse. Cells whose sign is decided stop at once for 2D sign pictures.
+    const bool worth = sign == 0 || (!options.stop_at_sign && (shrank || depth < options.min_depth));
+    const bool split = worth && depth < depth_max && stored < options.max_instructions && n > options.leaf_size &&
+                       has_choice(t) && cells.size() + fan <= options.max_cells;
     if (!split) {
+      uint32_t id;
+      if (shrank) {
+        id = intern(std::move(mine));
+      } else {
+        if (*parent_id == UINT32_MAX) {
+          Tape copy = parent;
+          *parent_id = intern(std::move(copy));
+        }
+        id = *parent_id;
+      }
+      cells[cell_index].value = id | sign;
       ++stats_.leaves;
       leaf_total += n;
-      continue;
+      return;
     }
     const uint32_t first = static_cast<uint32_t>(cells.size());
-    cells[w.cell].child = first;
+    cells[cell_index].child = first;
+    cells.resize(cells.size() + fan);
+    // The children specialise this cell's tape (the parent's when it did not shrink).
+    uint32_t unknown = UINT32_MAX;
+    uint32_t* my_id = shrank ? &unknown : parent_id;
     const uint32_t half = span / 2;
     for (int c = 0; c < fan; ++c) {
-      cells.push_back(Cell{});
-      cell_tape.push_back(tape);
-      Work child{first + static_cast<uint32_t>(c), {w.i[0], w.i[1], w.i[2]}, w.depth + 1, n};
+      uint32_t ci[3] = {i[0], i[1], i[2]};
       for (int a = 0; a < dim_; ++a)
-        if (c & (1 << a)) child.i[a] += half;
-      queue.push_back(child);
+        if (c & (1 << a)) ci[a] += half;
+      self(self, first + static_cast<uint32_t>(c), ci, depth + 1, t, my_id);
     }
-  }
+  };
+  const uint32_t origin[3] = {0, 0, 0};
+  uint32_t full_id = 0;
+  build(build, 0, origin, 0, full, &full_id);
 
   // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
   // (a cell at depth `from`).
@@ -177,15 +184,13 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-Bounds marching_region(const Bounds& field_bounds, vec3 eye, float max_distance, const std::vector<vec3>& lights) {
-  Bounds reach = Bounds::box(eye - vec3(max_distance), eye + vec3(max_distance));
-  Bounds b = field_bounds.intersect(reach);
+Bounds marching_region(const std::vector<vec3>& points) {
+  Bounds b = Bounds::box(vec3(Bounds::kInf), vec3(-Bounds::kInf));
+  for (vec3 p : points)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) b = b.hull(Bounds::box(p, p));
   for (int a = 0; a < 3; ++a)
     if (!(b.lo[a] <= b.hi[a])) return b;
-  b = b.hull(Bounds::box(eye, eye));
-  for (vec3 l : lights)
-    if (std::isfinite(l.x) && std::isfinite(l.y) && std::isfinite(l.z)) b = b.hull(Bounds::box(l, l)).intersect(reach);
-  vec3 pad = (b.hi - b.lo) * 0.05f + vec3(1e-3f);
+  const vec3 pad = (b.hi - b.lo) * 0.05f + vec3(1e-3f);
   return Bounds::box(b.lo - pad, b.hi + pad);
 }
 

@@ -25,11 +25,18 @@ struct SpatialOptions {
   int top = 6;                 // the top grid: 2^top cells per axis
   int block = 3;               // refined top cells: blocks of 2^block cells per axis
   size_t leaf_size = 24;       // a cell whose tape is this short is not split further
-  int min_depth = 8;           // above this depth cells split even when their tape did not shrink
-  size_t max_cells = 1 << 18;  // a budget of octree cells: past it, cells stop splitting
+  int min_depth = 2;           // above this depth cells split even when their tape did not shrink
+  size_t max_cells = 1 << 21;  // a budget of octree cells: past it, cells stop splitting
+  size_t max_instructions = size_t(1) << 23;  // a budget of stored tape instructions
+  // Cells whose sign is decided by their interval stop splitting (2D sign pictures need
+  // nothing more there); 3D marching splits them too, as rays step through them.
+  bool stop_at_sign = false;
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
-    if (dim == 2) o.block = 4;  // 1024 x 1024 finest cells: a pixel of a 1024 x 1024 picture
+    if (dim == 2) {
+      o.block = 4;  // 1024 x 1024 finest cells: a pixel of a 1024 x 1024 picture
+      o.stop_at_sign = true;
+    }
     return o;
   }
 };
@@ -93,9 +100,9 @@ class SpatialField {
   SpatialStats stats_;
 };
 
-// The region worth indexing for a 3D camera: the field's bounds, clipped to the camera's reach
-// (max_distance around the eye), hulled with the eye and the lights so that rays start inside,
-// then widened by a twentieth. Empty (lo > hi on an axis) when nothing is left.
-Bounds marching_region(const Bounds& field_bounds, vec3 eye, float max_distance, const std::vector<vec3>& lights);
+// The region worth indexing: the box around `points` (for a camera: the eye, the corners of
+// the view at max_distance and the lights, so that every primary ray stays inside until it
+// ends), widened by a twentieth. Empty (lo > hi on an axis) without a finite point.
+Bounds marching_region(const std::vector<vec3>& points);
 
 }  // namespace sdfray

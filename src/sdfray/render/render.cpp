@@ -382,6 +382,9 @@ vec3 material_texture(const Material& m, const ImageF* image, vec3 p, vec3 n, fl
 // ---- one tile -------------------------------------------------------------------------------
 
 constexpr int kTile = 8;
+// Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
+// the grouping of lanes cost.
+constexpr size_t kPruneFrom = 256;
 
 struct Worker {
   const Scene& scene;
@@ -766,7 +769,9 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::vector<std::unique_ptr<Worker>> workers;
   // The spatial index of pruned tapes.
   std::unique_ptr<SpatialField> spatial;
-  if (opts.prune && tape.code.size() > SpatialOptions::for_dim(scene.dim).leaf_size) {
+  const bool prune = opts.prune == RenderOptions::Prune::On ||
+                     (opts.prune == RenderOptions::Prune::Auto && scene.dim == 2 && tape.code.size() >= kPruneFrom);
+  if (prune && tape.code.size() >= kPruneFrom) {
     Bounds region;
     if (scene.dim == 2) {
       const float aspect = static_cast<float>(s.width) / s.height;
@@ -774,11 +779,14 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       region = Bounds::box(vec3{scene.view.center.x - half.x, scene.view.center.y - half.y, 0.f},
                            vec3{scene.view.center.x + half.x, scene.view.center.y + half.y, 0.f});
     } else {
-      std::vector<vec3> light_points;
+      // Every point a primary ray reaches, and the point lights.
+      const CameraRays cam(scene.camera, s.width, s.height);
+      std::vector<vec3> points{cam.eye};
+      for (float py : {0.f, static_cast<float>(s.height)})
+        for (float px : {0.f, static_cast<float>(s.width)}) points.push_back(cam.eye + cam.direction(px, py) * s.max_distance);
       for (const Light& l : lights)
-        if (!l.directional) light_points.push_back(l.position);
-      const Bounds field = scene.shape ? scene.shape->bounds : Bounds::everywhere();
-      region = marching_region(field, scene.camera.eye, s.max_distance, light_points);
+        if (!l.directional) points.push_back(l.position);
+      region = marching_region(points);
     }
     if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
       spatial = std::make_unique<SpatialField>(tape, region, scene.dim, SpatialOptions::for_dim(scene.dim));

@@ -104,9 +104,13 @@ struct RenderOptions {
   int threads = 0;  // 0: all cores
   std::function<void(double)> progress;  // called with the done fraction, from one thread
   unsigned aovs = 0;  // aov_bit()s to record
-  // Trace with the tapes of a spatial index (eval/spatial.hpp): the same image, fewer
-  // instructions. false: the whole tape everywhere (`--no-prune`).
-  bool prune = true;
+  // Evaluate with the tapes of a spatial index (eval/spatial.hpp): the same image, fewer
+  // instructions per evaluation. Auto: for 2D fields of at least 256 instructions (3D
+  // marching spends most evaluations far from the surface, where exact pruning keeps most of a
+  // large union, so the index does not pay there yet). On: also in 3D. Off: the whole tape
+  // everywhere (`--no-prune`).
+  enum class Prune : uint8_t { Auto, On, Off };
+  Prune prune = Prune::Auto;
 };
 
 struct RenderResult {

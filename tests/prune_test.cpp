@@ -1,0 +1,153 @@
+// Pruning: the spatial index's cell tapes compute the whole tape's floats and materials at
+// every point of their cells, decided signs are right, and pruned renders are the unpruned
+// ones byte for byte (prospero.vm, a union of a few hundred spheres).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include "sdfray/eval/interval.hpp"
+#include "sdfray/eval/spatial.hpp"
+#include "sdfray/render/render.hpp"
+#include "sdfray/scene/vm_import.hpp"
+#include "test_util.hpp"
+
+namespace sdfray {
+namespace {
+
+// A union of n random spheres in [-1, 1]^3 with three materials, and a smooth blend.
+std::string sphere_scene(int n, int width, int height) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.f, 1.f), r(0.03f, 0.09f);
+  std::string s = "render { width: " + std::to_string(width) + ", height: " + std::to_string(height) +
+                  " }\ncamera { eye: [0.5, 1.2, -3.2], target: [0, 0, 0], fov: 45deg }\n"
+                  "material a { color: [1, 0.2, 0.2] }\nmaterial b { color: [0.2, 1, 0.2] }\n"
+                  "material c { color: [0.2, 0.2, 1] }\nscene = smooth_union(sphere(0.2).material(a), "
+                  "box([0.15, 0.15, 0.15]).translate([0.2, 0, 0]).material(b), 0.1)";
+  const char* mats[3] = {"a", "b", "c"};
+  for (int i = 0; i < n; ++i) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "\n  | sphere(%.4f).translate([%.4f, %.4f, %.4f]).material(%s)", r(rng), u(rng),
+                  u(rng), u(rng), mats[i % 3]);
+    s += buf;
+  }
+  return s + ";\n";
+}
+
+TEST(Prune, IntervalOfASquareIsNeverNegative) {
+  Tape t;
+  t.code = {{Op::VarX, 0, 0, 0, 0.f}, {Op::Mul, 0, 0, 0, 0.f}, {Op::Const, 0, 0, 0, 0.5f},
+            {Op::MulAdd, 0, 0, 2, 0.f}, {Op::Sqrt, 3, 0, 0, 0.f}};
+  IntervalEvaluator iv(t);
+  const Interval r = iv.eval({-1.f, 2.f, false}, {0.f, 0.f, false}, {0.f, 0.f, false});
+  EXPECT_EQ(iv.values()[1].lo, 0.f);
+  EXPECT_EQ(iv.values()[1].hi, 4.f);
+  EXPECT_EQ(iv.values()[3].lo, 0.5f);
+  EXPECT_EQ(iv.values()[3].hi, 4.5f);
+  EXPECT_FALSE(r.maybe_nan);  // sqrt of a sum of squares
+  EXPECT_EQ(r.lo, std::sqrt(0.5f));
+}
+
+TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
+  Scene s = test::must_load(sphere_scene(300, 64, 36));
+  Tape tape = compile(s);
+  ASSERT_GT(tape.code.size(), 2000u);
+  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  SpatialField field(tape, region, 3, SpatialOptions::for_dim(3));
+  EXPECT_GT(field.tape_count(), 50u);
+  EXPECT_LT(field.stats().mean_leaf_size, tape.code.size() / 10.0);
+  PointEvaluator whole(tape), cell(tape);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.4f, 1.4f);
+  size_t short_tapes = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    const uint32_t id = field.tape_at(p.x, p.y, p.z);
+    const Tape& t = field.tape(id);
+    short_tapes += t.code.size() < tape.code.size() / 4;
+    PointEvaluator pe(t);
+    MaterialSample a, b;
+    const float fa = whole.eval_material(p, &a), fb = pe.eval_material(p, &b);
+    ASSERT_EQ(fa, fb) << p.x << " " << p.y << " " << p.z << " in tape " << id;
+    ASSERT_EQ(a.id, b.id);
+    ASSERT_EQ(a.other, b.other);
+    ASSERT_EQ(a.weight, b.weight);
+    // Outside the region: the whole tape.
+    if (std::fabs(p.x) > 1.3f || std::fabs(p.y) > 1.3f || std::fabs(p.z) > 1.3f) {
+      ASSERT_EQ(id, 0u);
+    }
+  }
+  EXPECT_GT(short_tapes, 5000u);
+}
+
+TEST(Prune, DecidedSignsAreRight) {
+  Scene s = test::must_load("scene = circle(0.5) | box([0.3, 0.2]).translate([0.6, 0.1]) | circle(0.2).translate([-0.7, -0.5]);");
+  Tape tape = compile(s);
+  SpatialOptions o = SpatialOptions::for_dim(2);
+  o.leaf_size = 1;
+  SpatialField field(tape, Bounds::box(vec3{-1, -1, 0}, vec3{1, 1, 0}), 2, o);
+  PointEvaluator pe(tape);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  int decided = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const float x = u(rng), y = u(rng);
+    const int sign = field.decided_sign(x, y);
+    const float f = pe.eval(x, y, 0.f);
+    if (sign != 0) {
+      ++decided;
+      ASSERT_EQ(sign < 0, f < 0.f) << x << " " << y << " f = " << f;
+    }
+  }
+  EXPECT_GT(decided, 12000);
+}
+
+RenderResult render_with(const Scene& s, RenderOptions::Prune p) {
+  RenderOptions o;
+  o.prune = p;
+  o.aovs = aov_bit(Aov::Reason) | aov_bit(Aov::Depth);
+  return render(s, o);
+}
+
+TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
+  Scene s = test::must_load(sphere_scene(300, 96, 54));
+  RenderResult pruned = render_with(s, RenderOptions::Prune::On);
+  RenderResult whole = render_with(s, RenderOptions::Prune::Off);
+  ASSERT_TRUE(pruned.stats.pruned);
+  ASSERT_FALSE(whole.stats.pruned);
+  EXPECT_EQ(pruned.image.rgb, whole.image.rgb);
+  EXPECT_EQ(pruned.aov.reason, whole.aov.reason);
+  EXPECT_EQ(pruned.aov.depth, whole.aov.depth);
+  EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
+  // Fewer instructions per evaluation than the whole tape.
+  const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;
+  EXPECT_LT(per_eval, 0.5 * compile(s).code.size());
+  // Auto leaves 3D fields whole.
+  RenderOptions automatic;
+  EXPECT_FALSE(render(s, automatic).stats.pruned);
+}
+
+TEST(Prune, ProsperoSignPictureIsTheUnprunedOne) {
+  const std::string path = SDFRAY_SHARED_DIR "/bench-models/prospero.vm";
+  ASSERT_TRUE(std::filesystem::exists(path)) << "the benchmark model is missing: " << path
+                                              << " (the tests read ../shared/bench-models)";
+  LoadResult r = load_vm_file(path);
+  ASSERT_TRUE(r) << r.error->format();
+  Scene s = *r.scene;
+  s.render.width = s.render.height = 256;
+  RenderOptions on, off;
+  off.prune = RenderOptions::Prune::Off;
+  RenderResult a = render(s, on), b = render(s, off);
+  ASSERT_TRUE(a.stats.pruned);
+  EXPECT_EQ(a.image.rgb, b.image.rgb);
+  // At 1024 x 1024 (cell-centre samples of [-1, 1]^2) the text covers 132,816 pixels.
+  s.render.width = s.render.height = 1024;
+  RenderResult big = render(s, on);
+  size_t inside = 0;
+  for (size_t i = 0; i < big.image.rgb.size(); i += 3) inside += big.image.rgb[i] == 0;
+  EXPECT_EQ(inside, 132816u);
+}
+
+}  // namespace
+}  // namespace sdfray
