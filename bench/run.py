@@ -3,7 +3,7 @@
 and measures each row against its baseline in the same run, alternating the programs so that
 machine noise falls on both. Outputs are checked: a fast wrong image does not count.
 
-Usage: bench/run.py [--runs N] [--only thesis|marching ...]
+Usage: bench/run.py [--runs N] [--only thesis|models|scaling|marching ...]
 Prints a Markdown table (paste it into bench/README.md with the machine and the date).
 """
 import argparse
@@ -156,20 +156,102 @@ def row_marching(runs, tmp):
     return rows
 
 
+def count_black(path):
+    w, h, px = read_ppm(path)
+    return sum(1 for i in range(0, len(px), 3) if px[i] == 0 and px[i + 1] == 0 and px[i + 2] == 0)
+
+
+def row_models(runs, tmp):
+    """prospero.vm (2D sign picture, pruned by default) and molecule.json (3D, pruning forced on
+    with --prune), each against --no-prune in the same run, images compared byte for byte."""
+    rows = []
+    models = os.path.join(SHARED, "bench-models")
+    pros = os.path.join(models, "prospero.vm")
+    t_p, t_n = [], []
+    for _ in range(runs):
+        ms, jp, rss_p = sdfray_render(pros, f"{tmp}/p.ppm", ["--width", "1024", "--height", "1024", "--threads", "2"])
+        t_p.append(ms)
+        ms, jn, rss_n = sdfray_render(pros, f"{tmp}/pn.ppm", ["--width", "1024", "--height", "1024", "--threads", "2",
+                                                           "--no-prune"])
+        t_n.append(ms)
+    same = open(f"{tmp}/p.ppm", "rb").read() == open(f"{tmp}/pn.ppm", "rb").read()
+    inside = count_black(f"{tmp}/p.ppm")
+    mp, mn = statistics.median(t_p), statistics.median(t_n)
+    build = jp["prune"]["build_seconds"] * 1000.0
+    rows.append(("prospero.vm 1024x1024 sign, pruned, 2 threads", f"{mp:.0f}", "1 / -", f"{rss_p:.0f}",
+                 f"{inside} inside pixels (expected 132816){'' if inside == 132816 else ' **MISMATCH**'}; "
+                 f"index built in {build:.0f} ms, {jp['mean_tape_per_eval']:.1f} instructions per evaluation "
+                 f"(tape {jp['tape_size']}); target 5 ms"))
+    rows.append(("prospero.vm, --no-prune", f"{mn:.0f}", "1 / -", f"{rss_n:.0f}",
+                 f"pruned is {mn / mp:.2f}x faster; same bytes: {same}"))
+    mol = os.path.join(models, "molecule.json")
+    t_p, t_n = [], []
+    for _ in range(runs):
+        ms, jp, rss_p = sdfray_render(mol, f"{tmp}/m.ppm", ["--width", "1280", "--height", "720", "--threads", "2",
+                                                          "--prune"])
+        t_p.append(ms)
+        ms, jn, rss_n = sdfray_render(mol, f"{tmp}/mn.ppm", ["--width", "1280", "--height", "720", "--threads", "2",
+                                                           "--no-prune"])
+        t_n.append(ms)
+    same = open(f"{tmp}/m.ppm", "rb").read() == open(f"{tmp}/mn.ppm", "rb").read()
+    mp, mn = statistics.median(t_p), statistics.median(t_n)
+    steps = f"{jn['mean_steps_primary']:.1f} / {jn['mean_steps_shadow']:.1f}"
+    rows.append(("molecule.json 1280x720, --prune, 2 threads", f"{mp:.0f}", steps, f"{rss_p:.0f}",
+                 f"index built in {jp['prune']['build_seconds'] * 1000:.0f} ms, {jp['mean_tape_per_eval']:.0f} "
+                 f"instructions per evaluation (tape {jp['tape_size']}); same bytes as --no-prune: {same}"))
+    rows.append(("molecule.json, --no-prune", f"{mn:.0f}", steps, f"{rss_n:.0f}",
+                 f"--prune is {mn / mp:.2f}x faster (target 50x)"))
+    return rows
+
+
+def row_scaling(runs, tmp):
+    """N random spheres (a seeded generator, radius 0.02-0.06 in [-1, 1]^3) at 640x360."""
+    import random
+    rows = []
+    times = {}
+    for n in (10, 100, 1000, 10000):
+        rng = random.Random(n)
+        path = f"{tmp}/spheres{n}.sdfr"
+        with open(path, "w") as f:
+            f.write("render { width: 640, height: 360 }\n"
+                    "camera { eye: [0, 1.5, -3.5], target: [0, 0, 0], fov: 45deg }\nscene = ")
+            f.write("\n  | ".join(
+                f"sphere({rng.uniform(0.02, 0.06):.4f}).translate([{rng.uniform(-1, 1):.4f}, {rng.uniform(-1, 1):.4f}, "
+                f"{rng.uniform(-1, 1):.4f}])" for _ in range(n)))
+            f.write(";\n")
+        for mode in (["--prune"], ["--no-prune"]):
+            ts = []
+            for _ in range(runs):
+                ms, j, rss = sdfray_render(path, f"{tmp}/s.ppm", ["--threads", "2", "--quiet"] + mode)
+                ts.append(ms)
+            times[(n, mode[0])] = statistics.median(ts)
+            rows.append((f"{n} spheres 640x360, {mode[0]}", f"{times[(n, mode[0])]:.0f}",
+                         f"{j['mean_steps_primary']:.1f} / {j['mean_steps_shadow']:.1f}", f"{rss:.0f}",
+                         f"tape {j['tape_size']}, {j['mean_tape_per_eval']:.0f} instructions per evaluation"))
+    for mode in ("--prune", "--no-prune"):
+        rows.append((f"scaling {mode}", "", "", "",
+                     f"10,000 spheres take {times[(10000, mode)] / times[(100, mode)]:.1f}x the time of 100 (target 5x)"))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--only", choices=["thesis", "marching"], action="append",
+    ap.add_argument("--only", choices=["thesis", "marching", "models", "scaling"], action="append",
                     help="run only these tables (default: all)")
     args = ap.parse_args()
     if not os.path.isdir(SHARED):
         sys.exit(f"the benchmark inputs are missing: {SHARED}")
     native, glsl = build()
-    only = set(args.only or ["thesis", "marching"])
+    only = set(args.only or ["thesis", "models", "scaling", "marching"])
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         if "thesis" in only:
             rows += row_thesis(args.runs, tmp, native, glsl)
+        if "models" in only:
+            rows += row_models(args.runs, tmp)
+        if "scaling" in only:
+            rows += row_scaling(args.runs, tmp)
         if "marching" in only:
             rows += row_marching(args.runs, tmp)
     print("| workload | median ms | steps per ray (primary / shadow) | peak RSS MiB | check and ratio |")

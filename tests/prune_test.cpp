@@ -1,6 +1,7 @@
 // Pruning: the spatial index's cell tapes compute the whole tape's floats and materials at
-// every point of their cells, decided signs are right, and pruned renders are the unpruned
-// ones byte for byte (prospero.vm, a union of a few hundred spheres).
+// every point of their cells, decided signs are right; pruned renders are the unpruned ones
+// byte for byte in 2D (prospero.vm) and, in 3D where empty cells are crossed in one step,
+// within a fraction of a level with the same hits (a union of a few hundred spheres).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -116,9 +117,22 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   RenderResult whole = render_with(s, RenderOptions::Prune::Off);
   ASSERT_TRUE(pruned.stats.pruned);
   ASSERT_FALSE(whole.stats.pruned);
-  EXPECT_EQ(pruned.image.rgb, whole.image.rgb);
-  EXPECT_EQ(pruned.aov.reason, whole.aov.reason);
-  EXPECT_EQ(pruned.aov.depth, whole.aov.depth);
+  EXPECT_GT(pruned.stats.prune.empty, 100u);  // cells crossed without evaluating
+  // Crossing empty cells changes where the steps fall, not what they find: the same image
+  // within a small fraction of a level, hits within epsilon of each other, and the same way
+  // of ending for (nearly) every ray.
+  double sum = 0;
+  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
+  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
+  int reason_changed = 0;
+  for (size_t i = 0; i < pruned.aov.reason.size(); ++i) {
+    if (pruned.aov.reason[i] != whole.aov.reason[i]) {
+      ++reason_changed;
+      continue;
+    }
+    if (whole.aov.reason[i] == 0.f) ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
+  }
+  EXPECT_LE(reason_changed, 3);
   EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
   // Fewer instructions per evaluation than the whole tape.
   const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;

@@ -34,35 +34,60 @@ std::string key_of(const Tape& t) {
 
 struct Cell {
   uint32_t child = 0;  // first of the 4 or 8 children; 0: a leaf
-  uint32_t value = 0;  // tape id | sign bits
+  uint32_t value = 0;  // leaf index | sign bits
 };
 
 }  // namespace
 
-SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options)
-    : dim_(dim), block_(options.block), lo_(region.lo) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const int depth_max = options.top + options.block;
-  const uint32_t fine = 1u << depth_max;
-  fine_f_ = static_cast<float>(fine);
-  top_n_ = 1u << options.top;
-  const vec3 size = region.hi - region.lo;
-  const vec3 cell = size / fine_f_;
-  scale_ = vec3{fine_f_ / size.x, fine_f_ / size.y, dim == 3 ? fine_f_ / size.z : 0.f};
-  if (dim_ == 2) lo_.z = 0.f;
-
+struct SpatialField::Builder {
+  const Tape& full;
   std::unordered_map<std::string, uint32_t> index;
   size_t stored = 0;  // instructions in the interned tapes
+  size_t leaf_total = 0;
+  size_t cells = 0;
+  Simplifier simplifier;
+};
+
+SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options,
+                           const Bounds* outer)
+    : dim_(dim), skip_nudge_(options.skip_nudge) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Builder b{full, {}, 0, 0, 0, {}};
   tapes_.push_back(full);
-  index.emplace(key_of(full), 0u);
+  b.index.emplace(key_of(full), 0u);
+  leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
+  build_grid(b, inner_, region, options.top, options.block, options);
+  if (outer) {
+    has_outer_ = true;
+    build_grid(b, outer_, *outer, options.top, options.outer_block, options);
+  }
+  stats_.cells = b.cells;
+  stats_.tapes = tapes_.size();
+  stats_.full_size = full.code.size();
+  stats_.mean_leaf_size = stats_.leaves ? static_cast<double>(b.leaf_total) / stats_.leaves : 0.0;
+  stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block,
+                              const SpatialOptions& options) {
+  const int depth_max = top + block;
+  g.fine_f = static_cast<float>(1u << depth_max);
+  g.top_n = 1u << top;
+  g.block = block;
+  g.lo = region.lo;
+  const vec3 size = region.hi - region.lo;
+  const vec3 cell = size / g.fine_f;
+  g.scale = vec3{g.fine_f / size.x, g.fine_f / size.y, dim_ == 3 ? g.fine_f / size.z : 0.f};
+  if (dim_ == 2) g.lo.z = 0.f;
+
   auto intern = [&](Tape&& t) -> uint32_t {
     std::string k = key_of(t);
-    auto it = index.find(k);
-    if (it != index.end()) return it->second;
-    stored += t.code.size();
+    auto it = b.index.find(k);
+    if (it != b.index.end()) return it->second;
+    b.stored += t.code.size();
     tapes_.push_back(std::move(t));
     uint32_t id = static_cast<uint32_t>(tapes_.size() - 1);
-    index.emplace(std::move(k), id);
+    b.index.emplace(std::move(k), id);
     return id;
   };
 
@@ -72,8 +97,6 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   // arithmetic), so a point always lies in the box of the cell it is looked up in.
   std::vector<Cell> cells(1);
   const int fan = dim_ == 3 ? 8 : 4;
-  Simplifier simplifier;
-  size_t leaf_total = 0;
   // `parent_id`: the parent's tape id, interned on first need (UINT32_MAX until then).
   auto build = [&](auto& self, uint32_t cell_index, const uint32_t* i, int depth, const Tape& parent,
                    uint32_t* parent_id) -> void {
@@ -95,7 +118,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
     Tape mine;
-    simplifier.run(parent, iv.choices().data(), &mine);
+    b.simplifier.run(parent, iv.choices().data(), &mine);
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();
@@ -103,9 +126,10 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     // Split while it pays: the tape is still long and has choices left, and the cell may hold
     // the surface (its sign is undecided), or its tape got shorter here, or the cell is still
     // coarse. Cells whose sign is decided stop at once for 2D sign pictures.
-    const bool worth = sign == 0 || (!options.stop_at_sign && (shrank || depth < options.min_depth));
-    const bool split = worth && depth < depth_max && stored < options.max_instructions && n > options.leaf_size &&
-                       has_choice(t) && cells.size() + fan <= options.max_cells;
+    const bool empty = !r.maybe_nan && r.lo > options.skip_above;
+    const bool worth = !empty && (sign == 0 || (!options.stop_at_sign && (shrank || depth < options.min_depth)));
+    const bool split = worth && depth < depth_max && b.stored < options.max_instructions && n > options.leaf_size &&
+                       has_choice(t) && b.cells + cells.size() + fan <= options.max_cells;
     if (!split) {
       uint32_t id;
       if (shrank) {
@@ -117,9 +141,20 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
         }
         id = *parent_id;
       }
-      cells[cell_index].value = id | sign;
+      Leaf leaf;
+      leaf.tape = id;
+      leaf.empty = empty;
+      for (int a = 0; a < dim_; ++a) {
+        leaf.lo[a] = region.lo[a] + static_cast<float>(i[a]) * cell[a];
+        leaf.hi[a] = region.lo[a] + static_cast<float>(i[a] + span) * cell[a];
+      }
+      leaf.extent = std::min(leaf.hi.x - leaf.lo.x, leaf.hi.y - leaf.lo.y);
+      if (dim_ == 3) leaf.extent = std::min(leaf.extent, leaf.hi.z - leaf.lo.z);
+      stats_.empty += empty;
+      cells[cell_index].value = static_cast<uint32_t>(leaves_.size()) | sign;
+      leaves_.push_back(leaf);
       ++stats_.leaves;
-      leaf_total += n;
+      b.leaf_total += n;
       return;
     }
     const uint32_t first = static_cast<uint32_t>(cells.size());
@@ -138,7 +173,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   };
   const uint32_t origin[3] = {0, 0, 0};
   uint32_t full_id = 0;
-  build(build, 0, origin, 0, full, &full_id);
+  build(build, 0, origin, 0, b.full, &full_id);
 
   // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
   // (a cell at depth `from`).
@@ -152,36 +187,32 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     }
     return c;
   };
-  const uint32_t tz_n = dim_ == 3 ? top_n_ : 1, bz_n = dim_ == 3 ? (1u << block_) : 1;
-  const uint32_t bn = 1u << block_;
-  block_cells_ = size_t(bn) * bn * bz_n;
-  top_.assign(size_t(top_n_) * top_n_ * tz_n, 0);
+  const uint32_t tz_n = dim_ == 3 ? g.top_n : 1, bz_n = dim_ == 3 ? (1u << block) : 1;
+  const uint32_t bn = 1u << block;
+  g.block_cells = size_t(bn) * bn * bz_n;
+  g.top.assign(size_t(g.top_n) * g.top_n * tz_n, 0);
   for (uint32_t tz = 0; tz < tz_n; ++tz)
-    for (uint32_t ty = 0; ty < top_n_; ++ty)
-      for (uint32_t tx = 0; tx < top_n_; ++tx) {
-        const uint32_t c = find(0, 0, tx << block_, ty << block_, tz << block_, options.top);
-        uint32_t& e = top_[(size_t(tz) * top_n_ + ty) * top_n_ + tx];
+    for (uint32_t ty = 0; ty < g.top_n; ++ty)
+      for (uint32_t tx = 0; tx < g.top_n; ++tx) {
+        const uint32_t c = find(0, 0, tx << block, ty << block, tz << block, top);
+        uint32_t& e = g.top[(size_t(tz) * g.top_n + ty) * g.top_n + tx];
         if (cells[c].child == 0) {
           e = cells[c].value;
           continue;
         }
-        const size_t b = blocks_.size() / block_cells_;
-        e = kBlockFlag | static_cast<uint32_t>(b);
-        blocks_.resize(blocks_.size() + block_cells_);
+        const size_t bi = g.blocks.size() / g.block_cells;
+        e = kBlockFlag | static_cast<uint32_t>(bi);
+        g.blocks.resize(g.blocks.size() + g.block_cells);
         for (uint32_t bz = 0; bz < bz_n; ++bz)
           for (uint32_t by = 0; by < bn; ++by)
             for (uint32_t bx = 0; bx < bn; ++bx) {
-              const uint32_t f = find(c, options.top, (tx << block_) + bx, (ty << block_) + by, (tz << block_) + bz,
+              const uint32_t f = find(c, top, (tx << block) + bx, (ty << block) + by, (tz << block) + bz,
                                       depth_max);
-              blocks_[b * block_cells_ + (size_t(bz) * bn + by) * bn + bx] = cells[f].value;
+              g.blocks[bi * g.block_cells + (size_t(bz) * bn + by) * bn + bx] = cells[f].value;
             }
       }
-  stats_.cells = cells.size();
-  stats_.blocks = blocks_.size() / block_cells_;
-  stats_.tapes = tapes_.size();
-  stats_.full_size = full.code.size();
-  stats_.mean_leaf_size = stats_.leaves ? static_cast<double>(leaf_total) / stats_.leaves : 0.0;
-  stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  b.cells += cells.size();
+  stats_.blocks += g.blocks.size() / g.block_cells;
 }
 
 Bounds marching_region(const std::vector<vec3>& points) {

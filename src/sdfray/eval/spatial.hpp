@@ -13,6 +13,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "sdfray/ir/tape.hpp"
@@ -24,6 +25,7 @@ namespace sdfray {
 struct SpatialOptions {
   int top = 6;                 // the top grid: 2^top cells per axis
   int block = 3;               // refined top cells: blocks of 2^block cells per axis
+  int outer_block = 2;         // the same for the outer grid (see SpatialField)
   size_t leaf_size = 24;       // a cell whose tape is this short is not split further
   int min_depth = 2;           // above this depth cells split even when their tape did not shrink
   size_t max_cells = 1 << 21;  // a budget of octree cells: past it, cells stop splitting
@@ -31,6 +33,14 @@ struct SpatialOptions {
   // Cells whose sign is decided by their interval stop splitting (2D sign pictures need
   // nothing more there); 3D marching splits them too, as rays step through them.
   bool stop_at_sign = false;
+  // Cells where the field is above this everywhere (by their interval) hold no surface and
+  // no point a marcher would call a hit: they are not split, and marching may cross them
+  // without evaluating (SpatialField::empty_exit). Infinity: none are marked.
+  float skip_above = std::numeric_limits<float>::infinity();
+  // How far past an empty cell's exit a crossing lands (at most this, and a thousandth of the
+  // cell): small enough that no surface can be stepped over (the field is above skip_above on
+  // the exit face; keep this under skip_above / L).
+  float skip_nudge = 0.f;
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
     if (dim == 2) {
@@ -43,6 +53,7 @@ struct SpatialOptions {
 
 struct SpatialStats {
   size_t cells = 0, leaves = 0, tapes = 0;  // octree cells, leaves, distinct tapes
+  size_t empty = 0;                          // leaves marked empty (skip_above)
   size_t blocks = 0;                        // refined top cells
   size_t full_size = 0;                     // instructions of the whole tape
   double mean_leaf_size = 0;                // over leaves, unweighted
@@ -53,10 +64,27 @@ struct SpatialStats {
 class SpatialField {
  public:
   // `region` must be finite. dim 2: a quadtree over x and y (z is 0 for the tapes' intervals).
-  SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options);
+  // `outer`, when given (finite, containing `region`): a coarser grid (blocks of
+  // 2^outer_block) around it, for points outside `region`, so that a small region can be indexed finely and
+  // the space around it still pruned and skipped.
+  SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options,
+               const Bounds* outer = nullptr);
 
   // The tape to evaluate at p: index 0 is the whole tape (for points outside the region).
-  uint32_t tape_at(float x, float y, float z) const { return entry(x, y, z) & kTapeMask; }
+  uint32_t tape_at(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].tape; }
+  // When p's cell is empty (the field exceeds skip_above in all of it): the distance along the
+  // unit direction d from p to where the ray leaves the cell. Otherwise -1.
+  float empty_exit(vec3 p, vec3 d) const {
+    const Leaf& l = leaves_[entry(p.x, p.y, p.z) & kLeafMask];
+    if (!l.empty) return -1.f;
+    float t = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < dim_; ++a) {
+      if (d[a] > 0.f) t = std::min(t, (l.hi[a] - p[a]) / d[a]);
+      else if (d[a] < 0.f) t = std::min(t, (l.lo[a] - p[a]) / d[a]);
+    }
+    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * l.extent);
+  }
+  bool has_empty_cells() const { return stats_.empty > 0; }
   const Tape& tape(uint32_t id) const { return tapes_[id]; }
   size_t tape_count() const { return tapes_.size(); }
   const SpatialStats& stats() const { return stats_; }
@@ -70,32 +98,54 @@ class SpatialField {
 
  private:
   static constexpr uint32_t kBlockFlag = 1u << 31, kNegative = 1u << 30, kPositive = 1u << 29;
-  static constexpr uint32_t kTapeMask = kPositive - 1;
+  static constexpr uint32_t kLeafMask = kPositive - 1;
+  struct Leaf {
+    uint32_t tape = 0;
+    bool empty = false;
+    vec3 lo{0, 0, 0}, hi{0, 0, 0};  // the cell (unpadded)
+    float extent = 0.f;             // its smallest side
+  };
 
-  uint32_t entry(float x, float y, float z) const {
-    const float fx = (x - lo_.x) * scale_.x, fy = (y - lo_.y) * scale_.y;
-    if (!(fx >= 0.f && fy >= 0.f && fx < fine_f_ && fy < fine_f_)) return 0;
+  // One two-level grid: 2^top cells per axis, refined top cells as blocks of 2^block.
+  struct Grid {
+    vec3 lo{0, 0, 0}, scale{0, 0, 0};
+    float fine_f = 0.f;  // finest cells per axis, as a float
+    uint32_t top_n = 0;
+    int block = 0;
+    size_t block_cells = 1;
+    std::vector<uint32_t> top, blocks;  // leaf index | sign bits, or block index | kBlockFlag
+  };
+  static constexpr uint32_t kOutside = 0xffffffffu;
+
+  uint32_t lookup(const Grid& g, float x, float y, float z) const {
+    const float fx = (x - g.lo.x) * g.scale.x, fy = (y - g.lo.y) * g.scale.y;
+    if (!(fx >= 0.f && fy >= 0.f && fx < g.fine_f && fy < g.fine_f)) return kOutside;
     uint32_t ix = static_cast<uint32_t>(fx), iy = static_cast<uint32_t>(fy), iz = 0;
     if (dim_ == 3) {
-      const float fz = (z - lo_.z) * scale_.z;
-      if (!(fz >= 0.f && fz < fine_f_)) return 0;
+      const float fz = (z - g.lo.z) * g.scale.z;
+      if (!(fz >= 0.f && fz < g.fine_f)) return kOutside;
       iz = static_cast<uint32_t>(fz);
     }
-    const uint32_t tx = ix >> block_, ty = iy >> block_, tz = iz >> block_;
-    const uint32_t e = top_[(size_t(tz) * top_n_ + ty) * top_n_ + tx];
+    const uint32_t tx = ix >> g.block, ty = iy >> g.block, tz = iz >> g.block;
+    const uint32_t e = g.top[(size_t(tz) * g.top_n + ty) * g.top_n + tx];
     if (!(e & kBlockFlag)) return e;
-    const uint32_t m = (1u << block_) - 1, bn = 1u << block_;
-    const size_t base = size_t(e & ~kBlockFlag) * block_cells_;
-    return blocks_[base + (size_t(iz & m) * bn + (iy & m)) * bn + (ix & m)];
+    const uint32_t m = (1u << g.block) - 1, bn = 1u << g.block;
+    const size_t base = size_t(e & ~kBlockFlag) * g.block_cells;
+    return g.blocks[base + (size_t(iz & m) * bn + (iy & m)) * bn + (ix & m)];
   }
+  uint32_t entry(float x, float y, float z) const {
+    uint32_t e = lookup(inner_, x, y, z);
+    if (e == kOutside && has_outer_) e = lookup(outer_, x, y, z);
+    return e == kOutside ? 0u : e;
+  }
+  struct Builder;
+  void build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block, const SpatialOptions& options);
 
   int dim_;
-  int block_;
-  uint32_t top_n_;
-  size_t block_cells_;
-  float fine_f_;  // finest cells per axis, as a float
-  vec3 lo_, scale_;
-  std::vector<uint32_t> top_, blocks_;
+  float skip_nudge_;
+  Grid inner_, outer_;
+  bool has_outer_ = false;
+  std::vector<Leaf> leaves_;  // leaves_[0]: outside the region
   std::vector<Tape> tapes_;
   SpatialStats stats_;
 };

@@ -206,18 +206,44 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     out[i] = MarchResult{};
     if (penumbra) penumbra[i] = 1.f;
   }
+  // With a spatial index, cells known to hold no surface (nor any point within epsilon of
+  // one) are crossed without evaluating: the ray moves to the cell's exit in one step. Soft
+  // shadows need the field along the way, so they do not skip.
+  const SpatialField* sp = be.spatial();
+  const bool skip = sp && !penumbra && sp->has_empty_cells();
+  int eval_lane[L];
   for (int step = 0; step < s.max_steps && count > 0; ++step) {
+    int ne = 0, kept = 0;
     for (int k = 0; k < count; ++k) {
       int i = live[k];
       vec3 p = o[i] + d[i] * t[i];
-      x[k] = p.x;
-      y[k] = p.y;
-      z[k] = p.z;
+      if (skip) {
+        const float exit = sp->empty_exit(p, d[i]);
+        if (exit >= 0.f) {
+          MarchResult& r = out[i];
+          r.steps = step + 1;
+          t[i] += exit;
+          last_f[i] = 0.f;
+          last_step[i] = 0.f;
+          omega[i] = omega0;
+          if (t[i] >= tmax[i]) {
+            r.t = tmax[i];
+            r.reason = Termination::MaxDistance;
+            continue;
+          }
+          live[kept++] = i;
+          continue;
+        }
+      }
+      eval_lane[ne] = i;
+      x[ne] = p.x;
+      y[ne] = p.y;
+      z[ne] = p.z;
+      ++ne;
     }
-    be.eval(x, y, z, count, f);
-    int kept = 0;
-    for (int k = 0; k < count; ++k) {
-      int i = live[k];
+    be.eval(x, y, z, ne, f);
+    for (int k = 0; k < ne; ++k) {
+      int i = eval_lane[k];
       MarchResult& r = out[i];
       r.steps = step + 1;
       r.f = f[k];
@@ -784,12 +810,43 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       std::vector<vec3> points{cam.eye};
       for (float py : {0.f, static_cast<float>(s.height)})
         for (float px : {0.f, static_cast<float>(s.width)}) points.push_back(cam.eye + cam.direction(px, py) * s.max_distance);
-      for (const Light& l : lights)
-        if (!l.directional) points.push_back(l.position);
+      // Shadow rays towards directional lights run max_distance from any visible point.
+      const size_t view_points = points.size();
+      for (const Light& l : lights) {
+        if (!l.directional) {
+          points.push_back(l.position);
+          continue;
+        }
+        if (s.shadows == ShadowMode::None) continue;
+        const vec3 towards = normalize(-l.position) * s.max_distance;
+        for (size_t k = 0; k < view_points; ++k) points.push_back(points[k] + towards);
+      }
       region = marching_region(points);
     }
     if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
-      spatial = std::make_unique<SpatialField>(tape, region, scene.dim, SpatialOptions::for_dim(scene.dim));
+    {
+      SpatialOptions so = SpatialOptions::for_dim(scene.dim);
+      if (scene.dim == 3) {
+        // No ray can stop in a cell where f > epsilon everywhere; crossing one lands at most
+        // a quarter of a step of epsilon beyond it (less than the distance to any surface).
+        so.skip_above = s.epsilon;
+        so.skip_nudge = 0.25f * s.epsilon * std::min(relaxation, 1.f);
+      }
+      // A finite shape is indexed finely within its bounds, the rest of the view coarsely.
+      Bounds outer = region;
+      bool two = false;
+      if (scene.dim == 3 && scene.shape && scene.shape->bounds.finite()) {
+        const Bounds& sb = scene.shape->bounds;
+        const vec3 pad = (sb.hi - sb.lo) * 0.2f + vec3(1e-3f);
+        Bounds inner = Bounds::box(sb.lo - pad, sb.hi + pad).intersect(region);
+        if (inner.lo.x < inner.hi.x && inner.lo.y < inner.hi.y && inner.lo.z < inner.hi.z) {
+          outer = region.hull(inner);
+          region = inner;
+          two = true;
+        }
+      }
+      spatial = std::make_unique<SpatialField>(tape, region, scene.dim, so, two ? &outer : nullptr);
+    }
   }
   for (int i = 0; i < threads; ++i)
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get()));
