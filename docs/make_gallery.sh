@@ -53,6 +53,20 @@ if [ -f "$models/prospero.vm" ]; then
     echo
   } >>"$md"
 fi
+if [ -f "$models/colonnade.vm" ]; then
+  "$bin" render "$models/colonnade.vm" --width 480 --height 360 --quiet -o "$out/colonnade.png"
+  {
+    echo "## colonnade.vm"
+    echo
+    echo "<img src=\"gallery/colonnade.png\" width=\"480\" alt=\"colonnade\">"
+    echo
+    echo "\`sdfray render ../shared/bench-models/colonnade.vm --width 480 --height 360\`: a 3D .vm tape"
+    echo "(808 clauses of min/max CSG) inside its frame, the cube [-1, 1]^3 (the flat faces are where"
+    echo "the cube cuts the model), with the default camera of 3D .vm files (z up); \`--set eye=...\`"
+    echo "moves it. Its field is not a distance: \`relaxation: \"auto\"\` estimates L = 35 by sampling."
+    echo
+  } >>"$md"
+fi
 for m in molecule trees; do
   [ -f "$models/$m.json" ] || continue
   "$bin" render "$models/$m.json" --width 640 --height 360 --quiet -o "$out/$m.png"

@@ -9,6 +9,7 @@
 
 #include "sdfray/render/aov_output.hpp"
 #include "sdfray/render/render.hpp"
+#include "sdfray/scene/vm_import.hpp"
 #include "test_util.hpp"
 
 namespace sdfray {
@@ -116,6 +117,50 @@ TEST(Aov, TwoDimensionalFieldLayer) {
   const float x0 = -2.f + 0.5f / 21.f * 4.f;
   EXPECT_NEAR(r.aov.f[10 * 21 + 0], std::fabs(x0) - 1.f, 1e-5f);
   EXPECT_EQ(r.aov.material[10 * 21 + 10], 1.f);
+}
+
+// A 3D .vm field is seen inside its cube: f = z (everything below z = 0 solid) shows the
+// square z = 0, |x|, |y| <= 1, at the right depth, and rays that miss the cube see nothing.
+TEST(Aov, ThreeDimensionalVmModelsAreClippedToTheirCube) {
+  LoadResult r = load_vm_text("plane.vm", "_0 var-z\n_1 var-x\n_2 mul _1 _0\n_3 sub _0 _2\n_4 add _3 _2\n");
+  ASSERT_TRUE(r) << r.error->format();
+  Scene s = *r.scene;
+  ASSERT_EQ(s.dim, 3);
+  ASSERT_TRUE(s.clip.has_value());
+  s.render.width = 48;
+  s.render.height = 36;
+  RenderOptions ro;
+  ro.aovs = aov_bit(Aov::Depth) | aov_bit(Aov::Reason);
+  RenderResult out = render(s, ro);
+  CameraRays cam(s.camera, 48, 36);
+  int hits = 0, misses = 0;
+  for (int y = 0; y < 36; ++y)
+    for (int x = 0; x < 48; ++x) {
+      const size_t i = static_cast<size_t>(y) * 48 + x;
+      const vec3 d = cam.direction(x + 0.5f, y + 0.5f);
+      // Where the ray meets z = 0, and whether that is inside the cube.
+      const float t = -cam.eye.z / d.z;
+      const vec3 p = cam.eye + d * t;
+      const bool inside = d.z < 0.f && std::fabs(p.x) < 0.98f && std::fabs(p.y) < 0.98f;
+      // Rays that miss the cube (by a margin) see nothing.
+      float lo = -1e30f, hi = 1e30f;
+      for (int k = 0; k < 3; ++k) {
+        float t1 = (-1.f - cam.eye[k]) / d[k], t2 = (1.f - cam.eye[k]) / d[k];
+        lo = std::max(lo, std::min(t1, t2));
+        hi = std::min(hi, std::max(t1, t2));
+      }
+      const bool outside = lo > hi + 0.05f;
+      if (inside) {
+        ASSERT_EQ(out.aov.reason[i], 0.f) << x << "," << y;
+        EXPECT_NEAR(out.aov.depth[i], t, 4 * s.render.epsilon / -d.z) << x << "," << y;
+        ++hits;
+      } else if (outside) {
+        EXPECT_EQ(out.aov.reason[i], 1.f) << x << "," << y;
+        ++misses;
+      }
+    }
+  EXPECT_GT(hits, 200);
+  EXPECT_GT(misses, 200);
 }
 
 // ---- files ---------------------------------------------------------------------------------

@@ -381,7 +381,9 @@ TEST(Catalog2D, Registry) {
     ++n2;
     EXPECT_FALSE(d.summary.empty()) << d.name;
     EXPECT_GE(d.lipschitz, 1.f) << d.name;
-    if (d.name != "parabola") EXPECT_TRUE(d.bounds != nullptr) << d.name;  // parabola: unbounded
+    if (d.name != "parabola") {
+      EXPECT_TRUE(d.bounds != nullptr) << d.name;  // parabola: unbounded
+    }
   }
   EXPECT_GE(n2, 3);
   for (const PrimitiveDef& d : primitives()) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <thread>
@@ -193,7 +194,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L], omega[L], last_f[L], last_step[L];
-  int live[L];
+  int live[L], evals[L];
   int count = n;
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int i = 0; i < n; ++i) {
@@ -203,6 +204,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     omega[i] = omega0;
     last_f[i] = 0.f;
     last_step[i] = 0.f;
+    evals[i] = 0;
     out[i] = MarchResult{};
     if (penumbra) penumbra[i] = 1.f;
   }
@@ -211,8 +213,11 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // shadows need the field along the way, so they do not skip.
   const SpatialField* sp = be.spatial();
   const bool skip = sp && !penumbra && sp->has_empty_cells();
+  // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
+  // thousand cells, the bound on the rounds).
   int eval_lane[L];
-  for (int step = 0; step < s.max_steps && count > 0; ++step) {
+  const int rounds = s.max_steps + (skip ? 4096 : 0);
+  for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
     for (int k = 0; k < count; ++k) {
       int i = live[k];
@@ -221,7 +226,6 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         const float exit = sp->empty_exit(p, d[i]);
         if (exit >= 0.f) {
           MarchResult& r = out[i];
-          r.steps = step + 1;
           t[i] += exit;
           last_f[i] = 0.f;
           last_step[i] = 0.f;
@@ -245,7 +249,16 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     for (int k = 0; k < ne; ++k) {
       int i = eval_lane[k];
       MarchResult& r = out[i];
-      r.steps = step + 1;
+      r.steps = ++evals[i];
+      // A ray kept for another round, unless its evaluations are spent.
+      auto keep = [&] {
+        if (evals[i] < s.max_steps) {
+          live[kept++] = i;
+        } else {
+          r.t = tmax[i];
+          r.reason = Termination::MaxSteps;
+        }
+      };
       r.f = f[k];
       if (omega[i] > 1.f && std::fabs(f[k]) + std::fabs(last_f[i]) < last_step[i]) {
         // The over-relaxed step overshot: back to the last point, plain steps from there.
@@ -253,7 +266,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         last_step[i] = last_f[i] * s.relaxation;
         t[i] += last_step[i];
         omega[i] = 1.f;
-        live[kept++] = i;
+        keep();
         continue;
       }
       if (is_hit(f[k], s)) {
@@ -277,7 +290,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         r.reason = Termination::MaxDistance;
         continue;
       }
-      live[kept++] = i;
+      keep();
     }
     count = kept;
   }
@@ -405,6 +418,25 @@ vec3 material_texture(const Material& m, const ImageF* image, vec3 p, vec3 n, fl
          texture_lookup(m.texture, image, {p.x, p.y}, footprint) * w.z;
 }
 
+// The distances along the unit d from o where the ray enters and leaves the box (enter may be
+// negative: o inside). false when it misses the box.
+bool clip_ray(const Bounds& box, vec3 o, vec3 d, float* enter, float* leave) {
+  float a = -std::numeric_limits<float>::infinity(), b = std::numeric_limits<float>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    if (d[k] == 0.f) {
+      if (o[k] < box.lo[k] || o[k] > box.hi[k]) return false;
+      continue;
+    }
+    float t1 = (box.lo[k] - o[k]) / d[k], t2 = (box.hi[k] - o[k]) / d[k];
+    if (t1 > t2) std::swap(t1, t2);
+    a = std::max(a, t1);
+    b = std::min(b, t2);
+  }
+  *enter = std::max(a, 0.f);
+  *leave = b;
+  return a <= b && b > 0.f;
+}
+
 // ---- one tile -------------------------------------------------------------------------------
 
 constexpr int kTile = 8;
@@ -444,8 +476,30 @@ struct Worker {
     vec3 o[L];
     float tmax[L];
     MarchResult hit[L];
-    for (int i = 0; i < n; ++i) o[i] = cam.eye, tmax[i] = s.max_distance;
+    // With a clip box, rays start where they enter it and end where they leave it.
+    float t0[L];
+    bool outside[L];
+    for (int i = 0; i < n; ++i) {
+      o[i] = cam.eye, tmax[i] = s.max_distance, t0[i] = 0.f, outside[i] = false;
+      if (!scene.clip) continue;
+      float enter, leave;
+      if (!clip_ray(*scene.clip, cam.eye, dir[i], &enter, &leave) || enter >= s.max_distance) {
+        outside[i] = true;
+        tmax[i] = 0.f;
+        continue;
+      }
+      t0[i] = enter;
+      o[i] = cam.eye + dir[i] * enter;
+      tmax[i] = std::min(leave, s.max_distance) - enter;
+    }
     march_packet(batch, n, o, dir, tmax, s, hit);
+    for (int i = 0; i < n; ++i) {
+      if (outside[i]) {
+        hit[i] = MarchResult{s.max_distance, 0, Termination::MaxDistance, hit[i].f};
+        continue;
+      }
+      hit[i].t = hit[i].reason == Termination::Hit ? hit[i].t + t0[i] : s.max_distance;
+    }
     stats.primary_rays += n;
     for (int i = 0; i < n; ++i) {
       stats.primary_steps += hit[i].steps;
@@ -509,6 +563,10 @@ struct Worker {
         so[nl] = p[i] + nrm[i] * s.shadow_push;
         sd[nl] = l;
         stmax[nl] = dist;
+        if (scene.clip) {
+          float enter, leave;
+          if (clip_ray(*scene.clip, so[nl], l, &enter, &leave)) stmax[nl] = std::min(dist, std::max(leave, 0.f));
+        }
         lit[nl++] = i;
       }
       float visible[L];

@@ -92,6 +92,9 @@ struct Scene {
   // materials[0] is unused (id 0: no hit), materials[1] the default, then declared ones.
   std::vector<Material> materials{Material{"(none)"}, Material{""}};
   bool style_given = false;  // the file named a 2D style (else the source format's default)
+  // 3D: the renderer sees the field only inside this box (rays start where they enter it and
+  // stop where they leave it). Set for 3D .vm models, whose frame is the cube [-1, 1]^3.
+  std::optional<Bounds> clip;
 
   // Lights as the renderer sees them: the default one when none was declared.
   std::vector<Light> effective_lights() const;

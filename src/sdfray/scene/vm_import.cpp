@@ -103,6 +103,14 @@ LoadResult load_vm_text(const std::string& name, const std::string& text) {
     scene.imported = std::make_shared<Tape>(b.finish(last, scene.dim));
     scene.render.style = Style2D::Sign;
     scene.view = View2D{{0.f, 0.f}, 2.f};
+    if (scene.dim == 3) {
+      // The models' frame: the cube [-1, 1]^3 with z up, seen from +x, +y and above.
+      scene.clip = Bounds::box(vec3(-1.f), vec3(1.f));
+      scene.camera.up = {0.f, 0.f, 1.f};
+      scene.camera.target = {0.f, 0.f, 0.f};
+      scene.camera.eye = vec3{2.2f, 3.6f, 2.4f};
+      scene.camera.fov = 40.f * 3.14159265f / 180.f;
+    }
     result.scene = std::move(scene);
   } catch (const LangError& e) {
     result.error = e.diag;
