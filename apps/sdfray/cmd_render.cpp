@@ -225,13 +225,15 @@ int run_render(const RenderCliOptions& o) {
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
     else
       s += "pruning   none: the whole tape everywhere\n";
-    s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
+    if (scene.dim == 3)
+      s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
                                               field.lipschitz.estimated ? " estimated" : "")
                                 : "",
                      field.max_steps);
     if (scene.dim == 2) {
-      s += fmt::format("samples   {} field evaluations (one per sample)\n", st.primary_rays);
+      s += fmt::format("samples   {} ({} field evaluations; pruned cells of decided sign need none)\n",
+                       st.primary_rays, st.primary_steps);
     } else {
       s += fmt::format("rays      {} primary, {} shadow\n", st.primary_rays, st.shadow_rays);
       s += fmt::format("steps     {:.2f} per primary ray (max {}), {:.2f} per shadow ray\n", st.primary_steps / prim,

@@ -101,8 +101,13 @@ MarchingField prepare_marching(const Scene& scene) {
     m.max_steps = scene.render.max_steps;
     return m;
   }
-  m.lipschitz = field_lipschitz(scene);
   m.tape = compile(scene);
+  if (scene.dim == 2) {
+    // A picture of the plane takes no steps: k is irrelevant, and no bound is needed.
+    m.max_steps = scene.render.max_steps;
+    return m;
+  }
+  m.lipschitz = field_lipschitz(scene);
   m.relaxation = 1.f / m.lipschitz.bound;
   const double budget = std::ceil(static_cast<double>(scene.render.max_steps) / m.relaxation);
   m.max_steps = static_cast<int>(std::min(budget, 1e6));

@@ -41,6 +41,9 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
 class IntervalEvaluator {
  public:
   explicit IntervalEvaluator(const Tape& tape) : tape_(&tape) {}
+  // Evaluates another tape from now on, keeping the workspace (no allocation once it has
+  // grown to the longest tape).
+  void retarget(const Tape& tape) { tape_ = &tape; }
   // The enclosure of the field over the box x * y * z; fills choices().
   Interval eval(Interval x, Interval y, Interval z);
   // One Choice per instruction of the tape, from the last eval.

@@ -46,13 +46,14 @@ struct SpatialField::Builder {
   size_t leaf_total = 0;
   size_t cells = 0;
   Simplifier simplifier;
+  IntervalEvaluator interval{full};  // one workspace: a cell's evaluation is done before its children's
 };
 
 SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, const SpatialOptions& options,
                            const Bounds* outer)
     : dim_(dim), skip_nudge_(options.skip_nudge) {
   const auto t0 = std::chrono::steady_clock::now();
-  Builder b{full, {}, 0, 0, 0, {}};
+  Builder b{full, {}, 0, 0, 0, {}, IntervalEvaluator(full)};
   tapes_.push_back(full);
   b.index.emplace(key_of(full), 0u);
   leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
@@ -112,7 +113,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       const float pad = 1e-3f * cell[a] + 4e-6f * std::max(std::fabs(lo), std::fabs(hi));
       box[a] = {lo - pad, hi + pad, false};
     }
-    IntervalEvaluator iv(parent);
+    IntervalEvaluator& iv = b.interval;
+    iv.retarget(parent);
     const Interval r = iv.eval(box[0], box[1], box[2]);
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;

@@ -729,7 +729,7 @@ struct Worker {
       colour[i] = c;
     }
     stats.primary_rays += n;
-    stats.primary_steps += n;
+    stats.primary_steps += m;  // evaluations: cells of decided sign need none
   }
 
   void tile(int tx, int ty, Image8& img, AovImages* out) {
