@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 
 namespace sdfray {
 
@@ -95,6 +97,21 @@ std::string did_you_mean(std::string_view name, const std::vector<std::string>& 
   int limit = std::clamp(static_cast<int>(name.size()) / 3, 1, 3);
   if (best && best_d <= limit && best_d > 0) return fmt::format("; did you mean `{}`?", *best);
   return "";
+}
+
+std::optional<Diagnostic> read_source_file(const std::string& path, std::string* text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    Diagnostic d;
+    d.file = path;
+    d.message = "cannot open the file (missing or unreadable)";
+    d.exit_code = kExitNoInput;
+    return d;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  *text = ss.str();
+  return std::nullopt;
 }
 
 }  // namespace sdfray

@@ -7,6 +7,7 @@
 // (lang/evaluate.hpp) catch it and return it as a value.
 #pragma once
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -56,6 +57,10 @@ class SourceFile {
 };
 
 // Edit distance, for "did you mean".
+// Reads a whole file into `text`; a file that cannot be opened gives the diagnostic of every
+// loader ("cannot open the file (missing or unreadable)", exit code 66).
+std::optional<Diagnostic> read_source_file(const std::string& path, std::string* text);
+
 int edit_distance(std::string_view a, std::string_view b);
 // "; did you mean `x`?" when one candidate is close to `name`, else "".
 std::string did_you_mean(std::string_view name, const std::vector<std::string>& candidates);

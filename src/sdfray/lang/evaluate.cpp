@@ -885,19 +885,12 @@ LoadResult load_shape_expression(const std::string& expr, const LoadOptions& opt
 }
 
 LoadResult load_scene_file(const std::string& path, const LoadOptions& opts) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  std::string text;
+  if (auto err = read_source_file(path, &text)) {
     LoadResult r;
-    Diagnostic d;
-    d.file = path;
-    d.message = "cannot open the file (missing or unreadable)";
-    d.exit_code = kExitNoInput;
-    r.error = d;
+    r.error = *err;
     return r;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string text = ss.str();
   if (text.size() > (size_t(16) << 20)) {
     LoadResult r;
     Diagnostic d;

@@ -525,19 +525,13 @@ LoadResult load_csg_json_text(const std::string& name, const std::string& text,
 }
 
 LoadResult load_csg_json_file(const std::string& path, CsgImportInfo* info) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  std::string text;
+  if (auto err = read_source_file(path, &text)) {
     LoadResult r;
-    Diagnostic d;
-    d.file = path;
-    d.message = "cannot open the file (missing or unreadable)";
-    d.exit_code = kExitNoInput;
-    r.error = d;
+    r.error = *err;
     return r;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return load_csg_json_text(path, ss.str(), info);
+  return load_csg_json_text(path, text, info);
 }
 
 }  // namespace sdfray

@@ -124,19 +124,13 @@ LoadResult load_vm_text(const std::string& name, const std::string& text) {
 }
 
 LoadResult load_vm_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  std::string text;
+  if (auto err = read_source_file(path, &text)) {
     LoadResult r;
-    Diagnostic d;
-    d.file = path;
-    d.message = "cannot open the file (missing or unreadable)";
-    d.exit_code = kExitNoInput;
-    r.error = d;
+    r.error = *err;
     return r;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return load_vm_text(path, ss.str());
+  return load_vm_text(path, text);
 }
 
 }  // namespace sdfray
