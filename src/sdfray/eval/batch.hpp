@@ -16,7 +16,7 @@ namespace sdfray {
 
 class BatchEvaluator {
  public:
-  static constexpr int kLanes = 64;
+  static constexpr int kLanes = 128;
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
   void eval(const float* x, const float* y, const float* z, int n, float* out);

@@ -439,7 +439,7 @@ bool clip_ray(const Bounds& box, vec3 o, vec3 d, float* enter, float* leave) {
 
 // ---- one tile -------------------------------------------------------------------------------
 
-constexpr int kTile = 8;
+constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
