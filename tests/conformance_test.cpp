@@ -632,7 +632,8 @@ TEST(Conformance, IntervalArithmeticIsExactWhereItCanBe) {
 
 TEST(Conformance, ThesisSceneSimplifiesPerBox) {
   LoadResult r = load_scene_file(SDFRAY_SHARED_DIR "/bench/thesis/thesis.sdfr");
-  if (!r) GTEST_SKIP() << "no thesis scene in ../shared";
+  ASSERT_TRUE(r) << "the benchmark scene is missing: " SDFRAY_SHARED_DIR "/bench/thesis/thesis.sdfr (the tests read "
+                 "../shared)";
   const Tape t = compile(*r.scene);
   IntervalEvaluator iv(t);
   Simplifier simplifier;
