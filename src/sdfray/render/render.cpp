@@ -233,6 +233,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
           if (t[i] >= tmax[i]) {
             r.t = tmax[i];
             r.reason = Termination::MaxDistance;
+            if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
             continue;
           }
           live[kept++] = i;
