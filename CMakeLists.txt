@@ -12,6 +12,7 @@ endif()
 option(SDFRAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SDFRAY_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
 option(SDFRAY_TESTS "Build the test suite" ON)
+option(SDFRAY_JIT "Compile tapes to machine code with LLVM (llvm-14-dev) when it is installed" ON)
 
 include(cmake/Warnings.cmake)
 include(cmake/Dependencies.cmake)
@@ -40,6 +41,7 @@ add_library(sdfray_core STATIC
   src/sdfray/lang/builtins.cpp
   src/sdfray/util/bigstack.cpp
   src/sdfray/eval/batch.cpp
+  src/sdfray/eval/jit.cpp
   src/sdfray/eval/spatial.cpp
   src/sdfray/render/render.cpp
   src/sdfray/check/lipschitz.cpp
@@ -55,6 +57,10 @@ if(SDFRAY_NATIVE AND SDFRAY_HAS_MARCH_NATIVE)
   set_source_files_properties(src/sdfray/eval/batch.cpp PROPERTIES COMPILE_OPTIONS -mprefer-vector-width=512)
 endif()
 target_include_directories(sdfray_core PUBLIC src)
+if(SDFRAY_JIT AND TARGET sdfray_llvm)
+  target_link_libraries(sdfray_core PRIVATE sdfray_llvm)
+  set_property(SOURCE src/sdfray/eval/jit.cpp APPEND PROPERTY COMPILE_DEFINITIONS SDFRAY_HAVE_LLVM=1)
+endif()
 target_link_libraries(sdfray_core PUBLIC sdfray_warnings sdfray_deps)
 target_compile_definitions(sdfray_core PUBLIC SDFRAY_VERSION="${PROJECT_VERSION}"
   SDFRAY_BUILD_TYPE="$<IF:$<BOOL:${SDFRAY_SANITIZE}>,${CMAKE_BUILD_TYPE}+asan+ubsan,${CMAKE_BUILD_TYPE}>")

@@ -2,6 +2,7 @@
 // pi and their neighbours, huge and tiny values, denormals, NaN, infinities) and random ones,
 // through every evaluator, against the point evaluator (the reference):
 //   - the batch evaluator: the same float, bit for bit (any NaN where the reference is NaN);
+//   - the compiled evaluator (eval/jit.hpp, in builds with LLVM): the same float, bit for bit;
 //   - the gradient evaluator's value: the same float, bit for bit;
 //   - the interval evaluator: the enclosure of [v, v] contains the reference value, and on
 //     random boxes the enclosure contains the reference at random points of the box, for single
@@ -16,6 +17,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -23,6 +25,7 @@
 #include "sdfray/eval/batch.hpp"
 #include "sdfray/eval/gradient.hpp"
 #include "sdfray/eval/interval.hpp"
+#include "sdfray/eval/jit.hpp"
 #include "sdfray/eval/point.hpp"
 #include "sdfray/eval/run.hpp"
 #include "sdfray/ir/builder.hpp"
@@ -182,6 +185,7 @@ TEST(Conformance, EveryOpcodeHasACase) {
 // Runs every evaluator at the given argument triples of one op and compares.
 void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* compared) {
   const OpInfo& info = op_info(op);
+  std::unique_ptr<JitKernel> kernel;  // the op's tape compiled, once
   for (size_t start = 0; start < args.size(); start += BatchEvaluator::kLanes) {
     const int n = static_cast<int>(std::min<size_t>(BatchEvaluator::kLanes, args.size() - start));
     float x[BatchEvaluator::kLanes] = {}, y[BatchEvaluator::kLanes] = {},
@@ -196,6 +200,12 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
         batch.eval(x, y, z, 1, out);
         const float ref = PointEvaluator(t).eval(0.f, 0.f, 0.f);
         EXPECT_TRUE(same(ref, out[0])) << "const " << show(imm);
+        if (std::unique_ptr<JitKernel> k = JitKernel::compile(t)) {
+          BatchEvaluator compiled(t);
+          compiled.use_kernel(k.get());
+          compiled.eval(x, y, z, 1, out);
+          EXPECT_TRUE(same(ref, out[0])) << "compiled const " << show(imm);
+        }
         EXPECT_TRUE(same(ref, GradientEvaluator(t).eval({0.f, 0.f, 0.f}).v));
         IntervalEvaluator iv(t);
         EXPECT_TRUE(iv.eval({0, 0}, {0, 0}, {0, 0}).contains(ref)) << show(imm);
@@ -212,6 +222,14 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
     }
     BatchEvaluator batch(t);
     batch.eval(x, y, z, n, out);
+    float jit_out[BatchEvaluator::kLanes] = {};
+    if (!kernel) kernel = JitKernel::compile(t);
+    EXPECT_EQ(kernel != nullptr, jit_built());
+    if (kernel) {
+      BatchEvaluator compiled(t);
+      compiled.use_kernel(kernel.get());
+      compiled.eval(x, y, z, n, jit_out);
+    }
     PointEvaluator point(t);
     GradientEvaluator grad(t);
     IntervalEvaluator iv(t);
@@ -222,6 +240,7 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       if (info.arity >= 3) where += ", " + show(z[i]);
       where += ") = " + show(ref);
       EXPECT_TRUE(same(ref, out[i])) << "batch: " << show(out[i]) << " at " << where;
+      if (kernel) EXPECT_TRUE(same(ref, jit_out[i])) << "compiled: " << show(jit_out[i]) << " at " << where;
       const float dv = grad.eval({x[i], y[i], z[i]}).v;
       EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;
       const Interval r = iv.eval(interval_of(x[i]), interval_of(y[i]), interval_of(z[i]));
@@ -385,6 +404,51 @@ TEST(Conformance, IntervalComposedTapesOnRandomBoxes) {
     }
   }
   EXPECT_EQ(points, 4000 * 4 * 16);
+}
+
+// The compiled evaluator on random composed tapes (every opcode, awkward constants) at random
+// and awkward points: the batch evaluator's floats, bit for bit. Without LLVM in the build,
+// compile() must say so.
+TEST(Conformance, CompiledTapesMatchTheInterpreter) {
+  std::string why;
+  if (!jit_built()) {
+    EXPECT_EQ(JitKernel::compile(single_op(Op::Add, 0.f), &why), nullptr);
+    EXPECT_EQ(why, "this build has no compiled evaluator (LLVM was not found when it was configured)");
+    return;
+  }
+  std::mt19937 rng(seed(77));
+  const std::vector<float> awk = awkward_values();
+  constexpr int L = BatchEvaluator::kLanes;
+  int compared = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Tape t = random_tape(rng, awk, 24);
+    std::unique_ptr<JitKernel> kernel = JitKernel::compile(t, &why);
+    ASSERT_NE(kernel, nullptr) << why;
+    BatchEvaluator interp(t), compiled(t);
+    compiled.use_kernel(kernel.get());
+    alignas(64) float x[L], y[L], z[L], a[L], b[L];
+    std::uniform_real_distribution<float> u(-4.f, 4.f);
+    for (int i = 0; i < L; ++i) {
+      auto value = [&] {
+        return std::uniform_int_distribution<int>(0, 7)(rng) == 0
+                   ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
+                   : u(rng);
+      };
+      x[i] = value(), y[i] = value(), z[i] = value();
+    }
+    const int n = 1 + trial % L;  // every lane count, with the padding of the last block
+    interp.eval(x, y, z, n, a);
+    compiled.eval(x, y, z, n, b);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_TRUE(same(a[i], b[i])) << "tape\n" << t.to_text() << "at (" << show(x[i]) << ", " << show(y[i])
+                                    << ", " << show(z[i]) << "): interpreted " << show(a[i]) << ", compiled "
+                                    << show(b[i]);
+      ++compared;
+    }
+  }
+  int expected = 0;
+  for (int trial = 0; trial < 300; ++trial) expected += 1 + trial % L;
+  EXPECT_EQ(compared, expected);
 }
 
 // ---- simplification ---------------------------------------------------------------------------

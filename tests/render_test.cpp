@@ -8,6 +8,7 @@
 #include <random>
 
 #include "sdfray/eval/gradient.hpp"
+#include "sdfray/eval/jit.hpp"
 #include "sdfray/render/render.hpp"
 #include "test_util.hpp"
 
@@ -213,6 +214,35 @@ TEST(Render, SameBytesForAnyThreadCount) {
     ASSERT_FALSE(png.empty());
     if (ref.empty()) ref = png;
     else EXPECT_EQ(png, ref) << threads << " threads";
+  }
+}
+
+// The compiled tape (eval/jit.hpp) renders the interpreter's bytes: hard and soft shadows,
+// over-relaxed and plain marching, a twist (sin and cos), materials, 1 and 2 threads.
+TEST(Render, CompiledTapeRendersTheSameBytes) {
+  for (const char* mode : {R"(shadows: "hard")", R"(shadows: "soft", march: "overrelaxed", hit: "positive")"}) {
+    Scene s = must_load(std::string("render { width: 96, height: 64, ") + mode + R"( }
+      camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
+      light { position: [3, 5, -2] }
+      light { position: [-4, 3, -1], intensity: 0.4 }
+      material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
+      material blue { color: [0.2, 0.3, 0.9] }
+      scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
+            | smooth_union(box([0.15, 0.5, 0.15]).twist(4), torus(0.4, 0.1).material(blue), 0.2)
+                .translate([-1.2, 0.5, 0]);)");
+    std::vector<uint8_t> ref;
+    for (RenderOptions::Jit jit : {RenderOptions::Jit::Off, RenderOptions::Jit::On})
+      for (int threads : {1, 2}) {
+        RenderOptions o;
+        o.threads = threads;
+        o.jit = jit;
+        RenderResult r = render(s, o);
+        EXPECT_EQ(r.stats.jit, jit == RenderOptions::Jit::On && jit_built()) << r.stats.jit_missing;
+        ASSERT_FALSE(r.image.rgb.empty());
+        EXPECT_GT(r.stats.reasons[0], 1000u);  // rays hit something
+        if (ref.empty()) ref = r.image.rgb;
+        else EXPECT_EQ(r.image.rgb, ref) << mode << ", jit " << (jit == RenderOptions::Jit::On) << ", " << threads;
+      }
   }
 }
 

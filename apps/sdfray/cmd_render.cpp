@@ -26,7 +26,7 @@ struct RenderCliOptions {
   int threads = 0;
   std::optional<float> time;
   std::vector<std::string> sets, aovs;
-  bool stats = false, json = false, quiet = false, no_prune = false, prune = false;
+  bool stats = false, json = false, quiet = false, no_prune = false, prune = false, no_jit = false, jit = false;
 };
 
 const char* reason_name(int r) { return r == 0 ? "hit" : r == 1 ? "max distance" : "max steps"; }
@@ -137,6 +137,8 @@ int run_render(const RenderCliOptions& o) {
   ro.aovs = aovs;
   if (o.no_prune && o.prune) return report_usage("--prune and --no-prune contradict each other");
   ro.prune = o.no_prune ? RenderOptions::Prune::Off : o.prune ? RenderOptions::Prune::On : RenderOptions::Prune::Auto;
+  if (o.no_jit && o.jit) return report_usage("--jit and --no-jit contradict each other");
+  ro.jit = o.no_jit ? RenderOptions::Jit::Off : o.jit ? RenderOptions::Jit::On : RenderOptions::Jit::Auto;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
   if (bar) {
@@ -207,6 +209,8 @@ int run_render(const RenderCliOptions& o) {
       j["prune"] = {{"cells", st.prune.cells}, {"leaves", st.prune.leaves}, {"tapes", st.prune.tapes},
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
                     {"build_seconds", st.prune.seconds}};
+    j["jit"] = st.jit;
+    j["jit_seconds"] = st.jit_seconds;
     j["relaxation"] = field.relaxation;
     j["lipschitz"] = field.lipschitz.bound;
     j["reasons"] = {{"hit", st.reasons[0] / prim}, {"max_distance", st.reasons[1] / prim},
@@ -225,6 +229,11 @@ int run_render(const RenderCliOptions& o) {
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
     else
       s += "pruning   none: the whole tape everywhere\n";
+    if (st.jit)
+      s += fmt::format("compiled  the whole tape to machine code in {:.1f} ms\n", st.jit_seconds * 1e3);
+    else
+      s += fmt::format("compiled  no: interpreted ({})\n",
+                       o.no_jit ? "--no-jit" : !st.jit_missing.empty() ? st.jit_missing : "too small to pay; --jit compiles");
     if (scene.dim == 3)
       s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,
@@ -269,6 +278,8 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--json", o->json, "Print the statistics as JSON");
   app.add_flag("--quiet", o->quiet, "No progress bar");
   app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for 3D scenes too (the default: 2D only)");
+  app.add_flag("--jit", o->jit, "Compile the tape to machine code even for a small render (the default: large ones)");
+  app.add_flag("--no-jit", o->no_jit, "Interpret the tape instead of compiling it to machine code (same image)");
   app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no spatial index of pruned tapes; same image)");
   return [o] { return run_render(*o); };
 }

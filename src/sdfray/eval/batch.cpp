@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <limits>
 
+#include "sdfray/eval/jit.hpp"
 #include "sdfray/math/scalar.hpp"
 
 namespace sdfray {
@@ -121,11 +122,17 @@ int pad_inputs(const float* x, const float* y, const float* z, int n, float* px,
 
 }  // namespace
 
-void BatchEvaluator::eval(const float* __restrict x, const float* __restrict y, const float* __restrict z,
-                          int n, float* __restrict out) {
+void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, const float* __restrict z,
+                         int n, float* __restrict out, bool keep_slots) {
   if (n <= 0) return;
   alignas(64) float px[kLanes], py[kLanes], pz[kLanes];
   const int blocks = pad_inputs(x, y, z, n, px, py, pz);
+  if (kernel_ && !keep_slots) {
+    alignas(64) float r[kLanes];
+    kernel_->run(px, py, pz, r, blocks);
+    for (int i = 0; i < n; ++i) out[i] = r[i];
+    return;
+  }
   float* base = slots_.get();
   run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
@@ -239,7 +246,7 @@ void follow_materials(const Tape& tape, const float* base, int n, const std::vec
 void BatchEvaluator::eval_material(const float* x, const float* y, const float* z, int n, float* out,
                                    MaterialSample* mats) {
   if (n <= 0) return;
-  eval(x, y, z, n, out);
+  run(x, y, z, n, out, true);  // interpreted: the materials follow the values in the slots
   follow_materials(*tape_, slots_.get(), n, material_program_, material_slot_, &mats_, mats);
 }
 
@@ -249,6 +256,35 @@ void TapeRunner::eval_material(const Tape& tape, const float* x, const float* y,
   eval(tape, x, y, z, n, out);
   material_program(tape, &prog_, &slot_);
   follow_materials(tape, slots_.get(), n, prog_, slot_, &mats_, mats);
+}
+
+// The lanes the compiled evaluator calls out for (eval/jit.hpp): the same expressions as
+// run_blocks above, over one block.
+extern "C" void sdfray_lanes16(uint32_t op, const float* a, const float* b, float* o) {
+  constexpr int n = JitKernel::kBlock;
+  switch (static_cast<Op>(op)) {
+    case Op::Sin:
+      for (int i = 0; i < n; ++i) o[i] = sin_reduced(a[i]);
+      for (int i = 0; i < n; ++i)
+        if (!(std::fabs(a[i]) <= kTrigReduceLimit)) o[i] = std::sin(a[i]);
+      break;
+    case Op::Cos:
+      for (int i = 0; i < n; ++i) o[i] = cos_reduced(a[i]);
+      for (int i = 0; i < n; ++i)
+        if (!(std::fabs(a[i]) <= kTrigReduceLimit)) o[i] = std::cos(a[i]);
+      break;
+    case Op::Tan: for (int i = 0; i < n; ++i) o[i] = std::tan(a[i]); break;
+    case Op::Asin: for (int i = 0; i < n; ++i) o[i] = std::asin(a[i]); break;
+    case Op::Acos: for (int i = 0; i < n; ++i) o[i] = std::acos(a[i]); break;
+    case Op::Atan: for (int i = 0; i < n; ++i) o[i] = std::atan(a[i]); break;
+    case Op::Exp: for (int i = 0; i < n; ++i) o[i] = std::exp(a[i]); break;
+    case Op::Ln: for (int i = 0; i < n; ++i) o[i] = std::log(a[i]); break;
+    case Op::Pow: for (int i = 0; i < n; ++i) o[i] = std::pow(a[i], b[i]); break;
+    case Op::Atan2: for (int i = 0; i < n; ++i) o[i] = std::atan2(a[i], b[i]); break;
+    default:
+      for (int i = 0; i < n; ++i) o[i] = kNaN;
+      break;
+  }
 }
 
 }  // namespace sdfray

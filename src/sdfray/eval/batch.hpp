@@ -14,19 +14,27 @@
 
 namespace sdfray {
 
+class JitKernel;
+
 class BatchEvaluator {
  public:
   static constexpr int kLanes = 128;
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
-  void eval(const float* x, const float* y, const float* z, int n, float* out);
+  void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, false); }
   // The same, with the material at each point in mats[i]: equal to
   // PointEvaluator::eval_material's. Only the instructions a material can reach are followed
   // (the tags and the choices above them), so this costs little more than eval.
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* mats);
+  // Runs eval() with this tape's compiled code (eval/jit.hpp; the same floats) instead of
+  // interpreting it; null: interpret. The kernel must outlive the evaluator's use of it.
+  void use_kernel(const JitKernel* kernel) { kernel_ = kernel; }
 
  private:
+  // `keep_slots`: interpret, leaving every instruction's lanes in slots_ (for the materials).
+  void run(const float* x, const float* y, const float* z, int n, float* out, bool keep_slots);
   const Tape* tape_;
+  const JitKernel* kernel_ = nullptr;
   struct Free {
     void operator()(float* p) const;
   };

@@ -1,6 +1,7 @@
 #include "sdfray/render/render.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -10,6 +11,7 @@
 
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
+#include "sdfray/eval/jit.hpp"
 #include "sdfray/eval/spatial.hpp"
 
 namespace sdfray {
@@ -113,7 +115,10 @@ namespace {
 // spatial index, each lane's cell tape (lanes that share a tape are evaluated together).
 class PacketField {
  public:
-  PacketField(const Tape& tape, const SpatialField* spatial) : full_(tape), spatial_(spatial) {}
+  // `kernel`: the whole tape's compiled code, or null.
+  PacketField(const Tape& tape, const SpatialField* spatial, const JitKernel* kernel) : full_(tape), spatial_(spatial) {
+    full_.use_kernel(kernel);
+  }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
@@ -190,6 +195,92 @@ class PacketField {
 // [0, 1] by Quilez's improved soft-shadow estimate (2018): at each step the closest approach to
 // the occluder is estimated from two consecutive distances, and the visibility is the smallest
 // k * (that distance) / (distance along the ray) seen; a hit gives 0.
+// The packet marcher where every live ray is evaluated in every round (no cells to cross):
+// the same steps as march_packet's, with the rays' state in arrays packed in the order the
+// rays are evaluated, updated by one branch-free loop the compiler vectorises. Rays that end
+// stay in place (their lanes still evaluated, their results kept) until leaving drops a whole
+// block of 16 lanes; then the packet is packed again.
+void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
+                 const RenderSettings& s, MarchResult* out, float* penumbra) {
+  constexpr int L = BatchEvaluator::kLanes;
+  alignas(64) float ox[L], oy[L], oz[L], dx[L], dy[L], dz[L], tm[L], t[L], omega[L], lf[L], ls[L], prev[L], pen[L];
+  alignas(64) float x[L], y[L], z[L], f[L];
+  alignas(64) int32_t state[L];  // 0: live, else 1 + Termination
+  int id[L];
+  bool done[L];
+  const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
+  for (int k = 0; k < n; ++k) {
+    id[k] = k;
+    done[k] = false;
+    ox[k] = o[k].x, oy[k] = o[k].y, oz[k] = o[k].z;
+    dx[k] = d[k].x, dy[k] = d[k].y, dz[k] = d[k].z;
+    tm[k] = tmax[k], t[k] = 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f, prev[k] = 1e20f, pen[k] = 1.f;
+    out[k] = MarchResult{};
+  }
+  const float relax = s.relaxation, eps = s.epsilon, softness = s.shadow_softness;
+  const bool abs_hit = s.hit == HitTest::Abs, soft = penumbra != nullptr;
+  constexpr int32_t kLive = 0, kHit = 1 + static_cast<int32_t>(Termination::Hit),
+                    kFar = 1 + static_cast<int32_t>(Termination::MaxDistance),
+                    kSpent = 1 + static_cast<int32_t>(Termination::MaxSteps);
+  int count = n, alive = n;
+  for (int round = 0; round < s.max_steps && alive > 0; ++round) {
+    for (int k = 0; k < count; ++k) {
+      x[k] = std::fma(dx[k], t[k], ox[k]);
+      y[k] = std::fma(dy[k], t[k], oy[k]);
+      z[k] = std::fma(dz[k], t[k], oz[k]);
+    }
+    be.eval(x, y, z, count, f);
+    const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
+    for (int k = 0; k < count; ++k) {
+      const float fk = f[k];
+      // An over-relaxed step that overshot: back to the last point, a plain step from there.
+      const bool over = omega[k] > 1.f && std::fabs(fk) + std::fabs(lf[k]) < ls[k];
+      const bool hit = !over && (abs_hit ? std::fabs(fk) < eps : fk < eps);
+      if (soft) {
+        const float h = fk;
+        const float yy = h * h / (2.f * prev[k]);
+        const float dd = std::sqrt(std::max(h * h - yy * yy, 0.f));
+        const float p = std::min(pen[k], softness * dd / std::max(1e-6f, t[k] - yy));
+        pen[k] = hit ? 0.f : over ? pen[k] : p;
+        prev[k] = hit || over ? prev[k] : h;
+      }
+      const float step = over ? lf[k] * relax : fk * relax * omega[k];
+      const float tn = (over ? t[k] - ls[k] : t[k]) + step;
+      state[k] = hit ? kHit : (!over && tn >= tm[k]) ? kFar : out_of_steps;
+      t[k] = hit ? t[k] : tn;
+      ls[k] = step;
+      lf[k] = over ? lf[k] : fk;
+      omega[k] = over ? 1.f : omega[k];
+    }
+    int left = 0;
+    for (int k = 0; k < count; ++k) {
+      if (done[k] || state[k] == kLive) continue;
+      done[k] = true;
+      ++left;
+      MarchResult& r = out[id[k]];
+      r.steps = round + 1;
+      r.f = f[k];
+      r.reason = static_cast<Termination>(state[k] - 1);
+      r.t = state[k] == kHit ? t[k] : tm[k];
+      if (soft) penumbra[id[k]] = pen[k];
+    }
+    alive -= left;
+    if (left == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
+    int kept = 0;
+    for (int k = 0; k < count; ++k) {
+      if (done[k]) continue;
+      id[kept] = id[k], done[kept] = false;
+      ox[kept] = ox[k], oy[kept] = oy[k], oz[kept] = oz[k], dx[kept] = dx[k], dy[kept] = dy[k], dz[kept] = dz[k];
+      tm[kept] = tm[k], t[kept] = t[k], omega[kept] = omega[k], lf[kept] = lf[k], ls[kept] = ls[k];
+      prev[kept] = prev[k], pen[kept] = pen[k];
+      ++kept;
+    }
+    count = kept;
+  }
+  for (int k = 0; k < count; ++k)  // only with max_steps 0: no evaluation at all
+    if (!done[k] && s.max_steps <= 0) out[id[k]].t = tm[k], out[id[k]].reason = Termination::MaxSteps;
+}
+
 void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   constexpr int L = BatchEvaluator::kLanes;
@@ -213,6 +304,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // shadows need the field along the way, so they do not skip.
   const SpatialField* sp = be.spatial();
   const bool skip = sp && !penumbra && sp->has_empty_cells();
+  if (!skip) return march_dense(be, n, o, d, tmax, s, out, penumbra);
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
   // thousand cells, the bound on the rounds).
   int eval_lane[L];
@@ -444,6 +536,8 @@ constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
+// Renders below this many pixels x samples x instructions are interpreted (RenderOptions::Jit).
+constexpr double kJitFrom = 16777216.0;
 
 struct Worker {
   const Scene& scene;
@@ -466,9 +560,9 @@ struct Worker {
   AovSample aov[BatchEvaluator::kLanes];
 
   Worker(const Scene& sc, const Tape& tp, const std::vector<Light>& ls, const std::vector<const ImageF*>& im,
-         const SpatialField* spatial)
+         const SpatialField* spatial, const JitKernel* kernel)
       : scene(sc), tape(tp), lights(ls), images(im), cam(sc.camera, sc.render.width, sc.render.height),
-        point(tp), batch(tp, spatial) {}
+        point(tp), batch(tp, spatial, kernel) {}
 
   // Linear colours of up to kLanes camera rays.
   void shade_packet(int n, const vec3* dir, vec3* colour) {
@@ -907,8 +1001,14 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       spatial = std::make_unique<SpatialField>(tape, region, scene.dim, so, two ? &outer : nullptr);
     }
   }
+  // The whole tape as machine code, shared by the workers (the cells' tapes are interpreted).
+  std::unique_ptr<JitKernel> kernel;
+  std::string jit_missing;
+  const double jit_work = static_cast<double>(s.width) * s.height * s.samples * static_cast<double>(tape.code.size());
+  if (opts.jit == RenderOptions::Jit::On || (opts.jit == RenderOptions::Jit::Auto && jit_built() && jit_work >= kJitFrom))
+    kernel = JitKernel::compile(tape, &jit_missing);
   for (int i = 0; i < threads; ++i)
-    workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get()));
+    workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), kernel.get()));
   auto work = [&](int id) {
     Worker& w = *workers[id];
     for (int t; (t = next.fetch_add(1)) < tiles;) {
@@ -938,6 +1038,9 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.pruned = true;
     st.prune = spatial->stats();
   }
+  st.jit = kernel != nullptr;
+  st.jit_seconds = kernel ? kernel->compile_seconds() : 0.0;
+  st.jit_missing = jit_missing;
   st.threads = threads;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;

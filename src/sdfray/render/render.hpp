@@ -73,6 +73,11 @@ struct RenderStats {
   bool pruned = false;
   SpatialStats prune;
   uint64_t tape_instructions = 0, tape_groups = 0;
+  // The compiled evaluator: whether the whole tape ran as machine code, the time compiling it
+  // took (within `seconds`), and why not when it was asked for and is missing.
+  bool jit = false;
+  double jit_seconds = 0;
+  std::string jit_missing;
 };
 
 // Arbitrary output variables: per-pixel values beside the image, for diagnosis. Each is a point
@@ -111,6 +116,12 @@ struct RenderOptions {
   // everywhere (`--no-prune`).
   enum class Prune : uint8_t { Auto, On, Off };
   Prune prune = Prune::Auto;
+  // Compile the whole tape to machine code (eval/jit.hpp) where the build has LLVM: the same
+  // image, faster, after some milliseconds of compiling. Auto: when the render is large
+  // enough to pay for them (pixels x samples x instructions at least 2^24); On: always
+  // (`--jit`); Off: never (`--no-jit`).
+  enum class Jit : uint8_t { Auto, On, Off };
+  Jit jit = Jit::Auto;
 };
 
 struct RenderResult {

@@ -1,0 +1,52 @@
+// The compiled evaluator: a tape translated to machine code for the host CPU (through LLVM),
+// sixteen lanes per vector, every value kept in registers where they suffice. It computes
+// the same floats as BatchEvaluator, bit for bit: the same operations in the same order, no
+// fused or reassociated arithmetic beyond the tape's own mul-add, the same sin and cos
+// polynomials, and the C library for the rarer functions (called sixteen lanes at a time).
+//
+// Built without LLVM (or on a CPU LLVM cannot target), compile() returns null and says why;
+// the interpreter then runs the tape.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "sdfray/ir/tape.hpp"
+
+namespace sdfray {
+
+class JitKernel {
+ public:
+  static constexpr int kBlock = 16;  // lanes per vector
+  // The tape compiled, or null with the reason in *why.
+  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr);
+  ~JitKernel();
+  JitKernel(const JitKernel&) = delete;
+  JitKernel& operator=(const JitKernel&) = delete;
+
+  // f at blocks * 16 points: x, y, z and out hold blocks * 16 floats. Safe to call from any
+  // number of threads at once.
+  void run(const float* x, const float* y, const float* z, float* out, int blocks) const {
+    fn_(x, y, z, out, blocks);
+  }
+  double compile_seconds() const { return seconds_; }
+
+ private:
+  JitKernel() = default;
+  using Fn = void (*)(const float*, const float*, const float*, float*, int64_t);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  Fn fn_ = nullptr;
+  double seconds_ = 0;
+};
+
+// Whether this build has the compiled evaluator (LLVM found at configure time).
+bool jit_built();
+
+// The interpreter's arithmetic for the opcodes the compiled code calls out for (tan, asin,
+// acos, atan, exp, ln, pow, atan2, and sin and cos when a lane is beyond the polynomial's
+// range): out[i] = op(a[i], b[i]) for 16 lanes. Defined beside the interpreter (batch.cpp).
+extern "C" void sdfray_lanes16(uint32_t op, const float* a, const float* b, float* out);
+
+}  // namespace sdfray
