@@ -407,7 +407,7 @@ TEST(Conformance, IntervalComposedTapesOnRandomBoxes) {
 }
 
 // The compiled evaluator on random composed tapes (every opcode, awkward constants) at random
-// and awkward points: the batch evaluator's floats, bit for bit. Without LLVM in the build,
+// and awkward points: the batch evaluator's floats and materials, bit for bit. Without LLVM in the build,
 // compile() must say so.
 TEST(Conformance, CompiledTapesMatchTheInterpreter) {
   std::string why;
@@ -444,6 +444,16 @@ TEST(Conformance, CompiledTapesMatchTheInterpreter) {
                                     << ", " << show(z[i]) << "): interpreted " << show(a[i]) << ", compiled "
                                     << show(b[i]);
       ++compared;
+    }
+    // Materials: the compiled code leaves the slots the materials are followed through.
+    MaterialSample ma[L], mb[L];
+    interp.eval_material(x, y, z, n, a, ma);
+    compiled.eval_material(x, y, z, n, b, mb);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_TRUE(same(a[i], b[i]));
+      ASSERT_EQ(ma[i].id, mb[i].id) << t.to_text();
+      ASSERT_EQ(ma[i].other, mb[i].other) << t.to_text();
+      ASSERT_TRUE(same(ma[i].weight, mb[i].weight)) << t.to_text();
     }
   }
   int expected = 0;

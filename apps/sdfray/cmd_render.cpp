@@ -14,6 +14,7 @@
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/ir/builder.hpp"
 #include "sdfray/render/aov_output.hpp"
+#include "sdfray/eval/jit.hpp"
 #include "sdfray/render/render.hpp"
 
 namespace sdfray::cli {
@@ -109,6 +110,9 @@ int run_render(const RenderCliOptions& o) {
   }
   for (const auto& [k, v] : overrides)
     if (auto err = apply_setting(scene, k, v)) return report(*err);
+  // LLVM starts while the field is checked, for renders big enough to be compiled.
+  const double pixel_samples = static_cast<double>(scene.render.width) * scene.render.height * scene.render.samples;
+  if (!o.no_jit && (o.jit || pixel_samples >= 131072.0)) jit_warm_up();
   MarchingField field;
   try {
     field = prepare_marching(scene);
@@ -232,8 +236,7 @@ int run_render(const RenderCliOptions& o) {
     if (st.jit)
       s += fmt::format("compiled  the whole tape to machine code in {:.1f} ms\n", st.jit_seconds * 1e3);
     else
-      s += fmt::format("compiled  no: interpreted ({})\n",
-                       o.no_jit ? "--no-jit" : !st.jit_missing.empty() ? st.jit_missing : "too small to pay; --jit compiles");
+      s += fmt::format("compiled  no: interpreted ({})\n", st.jit_missing);
     if (scene.dim == 3)
       s += fmt::format("marching  k = {:.4g}{}, at most {} steps per ray\n", field.relaxation,
                      scene_auto ? fmt::format(" (auto: 1/L, L = {:.4g}{})", field.lipschitz.bound,

@@ -127,9 +127,10 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
   if (n <= 0) return;
   alignas(64) float px[kLanes], py[kLanes], pz[kLanes];
   const int blocks = pad_inputs(x, y, z, n, px, py, pz);
-  if (kernel_ && !keep_slots) {
+  if (kernel_) {
     alignas(64) float r[kLanes];
-    kernel_->run(px, py, pz, r, blocks);
+    if (keep_slots) kernel_->run_slots(px, py, pz, r, blocks, slots_.get(), kLanes);
+    else kernel_->run(px, py, pz, r, blocks);
     for (int i = 0; i < n; ++i) out[i] = r[i];
     return;
   }
@@ -246,7 +247,7 @@ void follow_materials(const Tape& tape, const float* base, int n, const std::vec
 void BatchEvaluator::eval_material(const float* x, const float* y, const float* z, int n, float* out,
                                    MaterialSample* mats) {
   if (n <= 0) return;
-  run(x, y, z, n, out, true);  // interpreted: the materials follow the values in the slots
+  run(x, y, z, n, out, true);  // the materials follow the values left in the slots
   follow_materials(*tape_, slots_.get(), n, material_program_, material_slot_, &mats_, mats);
 }
 

@@ -31,7 +31,7 @@ class BatchEvaluator {
   void use_kernel(const JitKernel* kernel) { kernel_ = kernel; }
 
  private:
-  // `keep_slots`: interpret, leaving every instruction's lanes in slots_ (for the materials).
+  // `keep_slots`: leave every instruction's lanes in slots_ (for the materials).
   void run(const float* x, const float* y, const float* z, int n, float* out, bool keep_slots);
   const Tape* tape_;
   const JitKernel* kernel_ = nullptr;

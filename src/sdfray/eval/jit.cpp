@@ -18,6 +18,7 @@
 
 #include <atomic>
 #include <mutex>
+#include <thread>
 #endif
 
 namespace sdfray {
@@ -60,15 +61,19 @@ class Emitter {
     i32v_ = llvm::FixedVectorType::get(llvm::Type::getInt32Ty(ctx), JitKernel::kBlock);
   }
 
-  llvm::Function* emit(const Tape& tape, const std::string& name) {
+  // `with_slots`: the function takes two more arguments, a slot array and its stride, and
+  // stores every non-constant instruction's lanes at slots[index * stride + lane].
+  llvm::Function* emit(const Tape& tape, const std::string& name, bool with_slots) {
     llvm::Type* ptr = llvm::PointerType::getUnqual(f32_);
     llvm::Type* i64 = llvm::Type::getInt64Ty(ctx_);
-    auto* fty = llvm::FunctionType::get(llvm::Type::getVoidTy(ctx_), {ptr, ptr, ptr, ptr, i64}, false);
+    std::vector<llvm::Type*> params{ptr, ptr, ptr, ptr, i64};
+    if (with_slots) params.insert(params.end(), {ptr, i64});
+    auto* fty = llvm::FunctionType::get(llvm::Type::getVoidTy(ctx_), params, false);
     fn_ = llvm::Function::Create(fty, llvm::Function::ExternalLinkage, name, m_);
     fn_->addFnAttr("min-legal-vector-width", "512");
     fn_->addFnAttr("prefer-vector-width", "512");
     fn_->addFnAttr(llvm::Attribute::NoUnwind);
-    llvm::Value* args[5];
+    llvm::Value* args[7];
     int k = 0;
     for (llvm::Argument& a : fn_->args()) args[k++] = &a;
 
@@ -105,6 +110,12 @@ class Emitter {
       }
       v[n] = op(in, a, bb, c);
     }
+    if (with_slots)
+      for (size_t n = 0; n < tape.code.size(); ++n) {
+        if (tape.code[n].op == Op::Const) continue;
+        llvm::Value* at = b_.CreateAdd(b_.CreateMul(llvm::ConstantInt::get(i64, n), args[6]), off);
+        b_.CreateAlignedStore(v[n], vector_at(args[5], at), llvm::MaybeAlign(4));
+      }
     llvm::Value* result = v.empty() ? splat(0.f) : v.back();
     b_.CreateAlignedStore(result, vector_at(args[3], off), llvm::MaybeAlign(4));
     llvm::Value* next = b_.CreateAdd(i, llvm::ConstantInt::get(i64, 1));
@@ -261,16 +272,8 @@ class Emitter {
 
 std::string error_text(llvm::Error e) { return llvm::toString(std::move(e)); }
 
-}  // namespace
-
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto fail = [&](std::string msg) -> std::unique_ptr<JitKernel> {
-    if (why) *why = std::move(msg);
-    return nullptr;
-  };
-  if (tape.code.empty()) return fail("the tape is empty");
-  std::lock_guard<std::mutex> lock(g_mutex);
+// LLVM's code generator and the process's JIT, once.
+void start_llvm() {
   std::call_once(g_init, [] {
     if (llvm::InitializeNativeTarget() || llvm::InitializeNativeTargetAsmPrinter()) {
       g_jit_error = "LLVM has no code generator for this CPU";
@@ -290,6 +293,33 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
     g_jit = std::move(*jit);
     g_init_ok = true;
   });
+}
+
+// The thread of jit_warm_up(), joined at exit.
+struct WarmUp {
+  std::thread thread;
+  ~WarmUp() {
+    if (thread.joinable()) thread.join();
+  }
+};
+WarmUp g_warm_up;
+std::once_flag g_warm_up_once;
+
+}  // namespace
+
+void jit_warm_up() {
+  std::call_once(g_warm_up_once, [] { g_warm_up.thread = std::thread(start_llvm); });
+}
+
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto fail = [&](std::string msg) -> std::unique_ptr<JitKernel> {
+    if (why) *why = std::move(msg);
+    return nullptr;
+  };
+  if (tape.code.empty()) return fail("the tape is empty");
+  std::lock_guard<std::mutex> lock(g_mutex);
+  start_llvm();
   if (!g_init_ok) return fail(g_jit_error);
 
   auto ctx = std::make_unique<llvm::LLVMContext>();
@@ -299,7 +329,11 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
   const std::string name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
   {
     Emitter e(*ctx, *module);
-    e.emit(tape, name);
+    e.emit(tape, name, false);
+  }
+  {
+    Emitter e(*ctx, *module);
+    e.emit(tape, name + "_slots", true);
   }
   std::string verify;
   llvm::raw_string_ostream os(verify);
@@ -312,10 +346,16 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
     llvm::consumeError(tracker->remove());
     return fail("LLVM did not compile the tape: " + error_text(sym.takeError()));
   }
+  auto sym_slots = g_jit->lookup(name + "_slots");
+  if (!sym_slots) {
+    llvm::consumeError(tracker->remove());
+    return fail("LLVM did not compile the tape: " + error_text(sym_slots.takeError()));
+  }
 
   std::unique_ptr<JitKernel> k(new JitKernel());
   k->impl_ = std::make_unique<Impl>();
   k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(sym->getAddress()));
+  k->fn_slots_ = reinterpret_cast<FnSlots>(static_cast<uintptr_t>(sym_slots->getAddress()));
   k->impl_->tracker = std::move(tracker);
   k->seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return k;
@@ -326,6 +366,7 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
 struct JitKernel::Impl {};
 JitKernel::~JitKernel() = default;
 bool jit_built() { return false; }
+void jit_warm_up() {}
 
 std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why) {
   if (why) *why = "this build has no compiled evaluator (LLVM was not found when it was configured)";

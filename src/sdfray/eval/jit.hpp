@@ -3,6 +3,8 @@
 // the same floats as BatchEvaluator, bit for bit: the same operations in the same order, no
 // fused or reassociated arithmetic beyond the tape's own mul-add, the same sin and cos
 // polynomials, and the C library for the rarer functions (called sixteen lanes at a time).
+// A second entry also stores every value in the batch evaluator's slots, so that materials
+// can be followed through the choices (BatchEvaluator::eval_material).
 //
 // Built without LLVM (or on a CPU LLVM cannot target), compile() returns null and says why;
 // the interpreter then runs the tape.
@@ -30,19 +32,30 @@ class JitKernel {
   void run(const float* x, const float* y, const float* z, float* out, int blocks) const {
     fn_(x, y, z, out, blocks);
   }
+  // The same, also storing every non-constant instruction's lanes: instruction i's lanes of
+  // block b at slots[i * stride + 16 * b] (the batch evaluator's layout, for its materials).
+  void run_slots(const float* x, const float* y, const float* z, float* out, int blocks, float* slots,
+                 int64_t stride) const {
+    fn_slots_(x, y, z, out, blocks, slots, stride);
+  }
   double compile_seconds() const { return seconds_; }
 
  private:
   JitKernel() = default;
   using Fn = void (*)(const float*, const float*, const float*, float*, int64_t);
+  using FnSlots = void (*)(const float*, const float*, const float*, float*, int64_t, float*, int64_t);
   struct Impl;
   std::unique_ptr<Impl> impl_;
   Fn fn_ = nullptr;
+  FnSlots fn_slots_ = nullptr;
   double seconds_ = 0;
 };
 
 // Whether this build has the compiled evaluator (LLVM found at configure time).
 bool jit_built();
+// Starts LLVM (its code generator and the JIT, some milliseconds) on a thread of its own, so
+// that a later compile() finds it ready; compile() waits for it if it is still starting.
+void jit_warm_up();
 
 // The interpreter's arithmetic for the opcodes the compiled code calls out for (tan, asin,
 // acos, atan, exp, ln, pow, atan2, and sin and cos when a lane is beyond the polynomial's

@@ -1005,8 +1005,18 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::unique_ptr<JitKernel> kernel;
   std::string jit_missing;
   const double jit_work = static_cast<double>(s.width) * s.height * s.samples * static_cast<double>(tape.code.size());
-  if (opts.jit == RenderOptions::Jit::On || (opts.jit == RenderOptions::Jit::Auto && jit_built() && jit_work >= kJitFrom))
+  // With a spatial index the whole tape serves only points outside its region: not compiled
+  // unless asked for.
+  if (opts.jit == RenderOptions::Jit::On ||
+      (opts.jit == RenderOptions::Jit::Auto && jit_built() && !spatial && jit_work >= kJitFrom))
     kernel = JitKernel::compile(tape, &jit_missing);
+  else if (opts.jit == RenderOptions::Jit::Off)
+    jit_missing = "--no-jit";
+  else if (!jit_built())
+    JitKernel::compile(tape, &jit_missing);  // says why
+  else
+    jit_missing = spatial ? "the spatial index's cell tapes are interpreted; --jit compiles the whole tape"
+                          : "the render is too small to pay for compiling; --jit compiles";
   for (int i = 0; i < threads; ++i)
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), kernel.get()));
   auto work = [&](int id) {
