@@ -520,7 +520,8 @@ void expect_same_material(const MaterialSample& a, const MaterialSample& b, cons
   EXPECT_TRUE(same(a.weight, b.weight)) << what;
 }
 
-TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
+// `ceilings`: the choices also go through IntervalEvaluator::drop_irrelevant.
+void check_simplified_scenes(bool ceilings, size_t* kept) {
   std::mt19937 rng(seed(7));
   Simplifier simplifier;
   Tape small;
@@ -542,6 +543,7 @@ TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
         i = {c - half, c + half, false};
       }
       iv.eval(bx[0], bx[1], bx[2]);
+      if (ceilings) iv.drop_irrelevant();
       SimplifyStats st;
       simplifier.run(t, iv.choices().data(), &small, &st);
       ++trials;
@@ -569,6 +571,70 @@ TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
   // Small boxes decide most choices: the tapes get much shorter on average.
   EXPECT_GT(shrunk, trials / 2);
   EXPECT_LT(after * 2, before);
+  *kept = after;
+}
+
+TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
+  size_t plain = 0, ceilings = 0;
+  check_simplified_scenes(false, &plain);
+  check_simplified_scenes(true, &ceilings);
+  EXPECT_LT(ceilings, plain);  // the same boxes: the ceilings drop more
+}
+
+// A chain of smooth unions, ((s1 | s2) | s3) | ..., of small spheres along a random walk
+// (atoms along a molecule's chain, as in molecule.json), seen from boxes at the surface of
+// the walk's last spheres: the interval of the prefix overlaps the near spheres', so the
+// interval choices alone keep the spheres that approach the box one by one; the ceilings
+// keep those near it. Both keep the whole tape's floats and materials inside the box.
+TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
+  std::mt19937 rng(seed(11));
+  TapeBuilder b;
+  SceneGen gen{rng, b};
+  constexpr int kSpheres = 200;
+  std::vector<vec3> centre;
+  vec3 c{0, 0, 0}, heading{1, 0, 0};
+  Sym acc;
+  for (int i = 0; i < kSpheres; ++i) {
+    heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
+    c = c + heading * 0.03f;
+    centre.push_back(c);
+    Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
+    Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
+    acc = i == 0 ? d : smooth_min(acc, d, Sym(0.026f));
+  }
+  const Tape t = b.finish(acc.id, 3);
+  IntervalEvaluator iv(t);
+  PointEvaluator full(t);
+  Simplifier simplifier;
+  Tape small;
+  size_t plain = 0, ceilings = 0;
+  for (int box = 0; box < 50; ++box) {
+    // A box of side 0.02 just off one of the last ten spheres.
+    const vec3 o = centre[kSpheres - 1 - box % 10];
+    const vec3 dir = normalize(vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
+    const vec3 m = o + dir * 0.04f;
+    Interval bx[3] = {{m.x - 0.01f, m.x + 0.01f, false}, {m.y - 0.01f, m.y + 0.01f, false},
+                      {m.z - 0.01f, m.z + 0.01f, false}};
+    iv.eval(bx[0], bx[1], bx[2]);
+    simplifier.run(t, iv.choices().data(), &small);
+    plain += small.size();
+    iv.drop_irrelevant();
+    simplifier.run(t, iv.choices().data(), &small);
+    ceilings += small.size();
+    PointEvaluator part(small);
+    for (int k = 0; k < 64; ++k) {
+      const vec3 p{sample(bx[0], rng), sample(bx[1], rng), sample(bx[2], rng)};
+      MaterialSample ma, mb;
+      const float va = full.eval_material(p, &ma), vb = part.eval_material(p, &mb);
+      ASSERT_TRUE(same(va, vb)) << show(va) << " vs " << show(vb);
+      expect_same_material(ma, mb, "material");
+    }
+  }
+  std::fprintf(stderr, "chain of %d spheres (%zu instructions): %zu per box by the intervals, %zu with ceilings\n",
+               kSpheres, t.size(), plain / 50, ceilings / 50);
+  // Measured: the interval choices keep most of the chain, the ceilings a few spheres.
+  EXPECT_GT(plain, 50u * t.size() / 2);
+  EXPECT_LT(ceilings * 4, plain);
 }
 
 TEST(Conformance, SimplifyKeepsOutputAndMaterial) {

@@ -112,7 +112,7 @@ int run_render(const RenderCliOptions& o) {
     if (auto err = apply_setting(scene, k, v)) return report(*err);
   // LLVM starts while the field is checked, for renders big enough to be compiled.
   const double pixel_samples = static_cast<double>(scene.render.width) * scene.render.height * scene.render.samples;
-  if (!o.no_jit && (o.jit || pixel_samples >= 131072.0)) jit_warm_up();
+  if (!o.no_jit && (o.jit || pixel_samples >= 262144.0)) jit_warm_up();
   MarchingField field;
   try {
     field = prepare_marching(scene);

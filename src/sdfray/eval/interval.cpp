@@ -438,4 +438,106 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
   return n ? v[n - 1] : Interval::everything();
 }
 
+namespace {
+
+// C + k, and a little more for the rounding of the smooth minimum's float formula.
+double above(float C, double k) {
+  const double v = static_cast<double>(C) + k;
+  return v + (std::fabs(v) + k) * 0x1p-18;
+}
+
+// In smooth_min(a, b, k) whose value matters below C: the ceiling for a, given b's enclosure
+// B. Where a >= B.hi + k the blend is off and b is the value; where a >= X the value is at
+// least smooth_min(X, B.lo) (the function grows with each argument), which is C for
+// X = L + k - 2 sqrt(k (L - C)), L = B.lo in [C, C + k] (solving the blend's quadratic); for
+// any b, X = C + k will do (b is the value or the value is at least C). Rounded up.
+float smooth_ceiling(float C, const Interval& B, double k) {
+  if (C == kInf) return B.maybe_nan ? kInf : float_up(above(B.hi, k));
+  double x = static_cast<double>(C) + k;
+  const double L = B.lo, c = C;
+  if (!B.maybe_nan && L > c) x = L >= c + k ? c : std::min(x, L + k - 2.0 * std::sqrt(k * (L - c)));
+  if (!B.maybe_nan) x = std::min(x, static_cast<double>(B.hi) + k);
+  return float_up(x + (std::fabs(x) + k) * 0x1p-18);
+}
+
+}  // namespace
+
+void IntervalEvaluator::drop_irrelevant() {
+  const auto& code = tape_->code;
+  const size_t n = code.size();
+  if (n == 0 || slots_.size() != n) return;
+  // ceiling_[i]: values of instruction i at or above it do not change the output (nor its
+  // material); -inf: not used by anything live.
+  ceiling_.assign(n, -kInf);
+  ceiling_[n - 1] = kInf;
+  auto raise = [&](uint32_t arg, float c) { ceiling_[arg] = std::max(ceiling_[arg], c); };
+  for (size_t i = n; i-- > 0;) {
+    const float C = ceiling_[i];
+    if (C == -kInf) continue;
+    const Instr& in = code[i];
+    uint8_t& ch = choices_[i];
+    switch (in.op) {
+      case Op::Min: {
+        const Interval &A = slots_[in.a], &B = slots_[in.b];
+        if (ch == kBoth) {
+          // min(a, b) < C forces the smaller side below C: a side that never is cannot be the
+          // one taken there (a tie takes a, which is also below C then).
+          if (!B.maybe_nan && B.lo >= C) ch = kFirst;
+          else if (!A.maybe_nan && A.lo >= C) ch = kSecond;
+        }
+        if (ch == kFirst) raise(in.a, C);
+        else if (ch == kSecond) raise(in.b, C);
+        else {
+          raise(in.a, std::min(C, up(B.hi)));  // a > b.hi: b is taken
+          raise(in.b, std::min(C, A.hi));      // b >= a.hi: a is taken (ties too)
+        }
+        break;
+      }
+      case Op::SmoothMin: {
+        const Interval &A = slots_[in.a], &B = slots_[in.b], &K = slots_[in.c];
+        raise(in.c, kInf);
+        if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
+          if (ch != kSecond) raise(in.a, kInf);
+          if (ch != kFirst) raise(in.b, kInf);
+          break;
+        }
+        const double k = K.hi;
+        if (ch == kBoth && C < kInf) {
+          // A side at or above C + k everywhere: where the value is below C, the blend is off
+          // and the other side is the value.
+          if (!B.maybe_nan && double(B.lo) >= above(C, k)) ch = kFirst;
+          else if (!A.maybe_nan && double(A.lo) >= above(C, k)) ch = kSecond;
+        }
+        if (ch == kFirst) raise(in.a, C);
+        else if (ch == kSecond) raise(in.b, C);
+        else {
+          raise(in.a, smooth_ceiling(C, B, k));
+          raise(in.b, smooth_ceiling(C, A, k));
+        }
+        break;
+      }
+      case Op::Max:
+        // max(a, b) >= C wherever either side is.
+        if (ch != kSecond) raise(in.a, C);
+        if (ch != kFirst) raise(in.b, C);
+        break;
+      case Op::Material:
+        raise(in.a, C);
+        break;
+      case Op::Select:
+        raise(in.a, kInf);
+        if (ch != kSecond) raise(in.b, C);
+        if (ch != kFirst) raise(in.c, C);
+        break;
+      default: {
+        const int arity = op_info(in.op).arity;
+        if (arity >= 1) raise(in.a, kInf);
+        if (arity >= 2) raise(in.b, kInf);
+        if (arity >= 3) raise(in.c, kInf);
+        break;
+      }
+    }
+  }
+}
+
 }  // namespace sdfray

@@ -50,11 +50,21 @@ class IntervalEvaluator {
   const std::vector<uint8_t>& choices() const { return choices_; }
   // The enclosure of every instruction, from the last eval.
   const std::vector<Interval>& values() const { return slots_; }
+  // After eval: decides more choices, from the top down. A value only matters below a
+  // ceiling that its users set: min(a, b) takes b wherever a > b.hi, a smooth minimum with
+  // blend k wherever a >= b.hi + k, and where a node's value is at or above its own ceiling
+  // its users ignore it. So an argument whose enclosure lies above its node's ceiling (by
+  // 1.5 k for a smooth minimum, whose blend can lower the value by k / 4) is dropped: the
+  // simplified tape still computes the whole tape's float, and its material, at every point
+  // of the box. This is what shortens long chains of unions, where the interval of a prefix
+  // overlaps everything but only its part near the box can win.
+  void drop_irrelevant();
 
  private:
   const Tape* tape_;
   std::vector<Interval> slots_;
   std::vector<uint8_t> choices_;
+  std::vector<float> ceiling_;
 };
 
 // The choice a min/max/smooth-min/select instruction makes over argument enclosures a, b, c

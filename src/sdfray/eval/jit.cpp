@@ -55,6 +55,7 @@ std::atomic<unsigned> g_serial{0};
 // operation (a few for min, max, sign, smooth-min, sin and cos).
 class Emitter {
  public:
+  static constexpr size_t kLongTape = 400, kChunk = 64;
   Emitter(llvm::LLVMContext& ctx, llvm::Module& m) : ctx_(ctx), m_(m), b_(ctx) {
     f32_ = llvm::Type::getFloatTy(ctx);
     vec_ = llvm::FixedVectorType::get(f32_, JitKernel::kBlock);
@@ -73,6 +74,14 @@ class Emitter {
     fn_->addFnAttr("min-legal-vector-width", "512");
     fn_->addFnAttr("prefer-vector-width", "512");
     fn_->addFnAttr(llvm::Attribute::NoUnwind);
+    // Long tapes: LLVM's optimising code generator grows faster than linearly with a basic
+    // block's length (scheduling, above all). They are compiled without optimisation, in
+    // blocks of kChunk instructions, which keeps compiling linear (about 50 us an instruction).
+    const bool long_tape = tape.code.size() > kLongTape;
+    if (long_tape) {
+      fn_->addFnAttr(llvm::Attribute::OptimizeNone);
+      fn_->addFnAttr(llvm::Attribute::NoInline);
+    }
     llvm::Value* args[7];
     int k = 0;
     for (llvm::Argument& a : fn_->args()) args[k++] = &a;
@@ -95,6 +104,11 @@ class Emitter {
       return b_.CreateAlignedLoad(vec_, vector_at(base, off), llvm::MaybeAlign(4));
     };
     std::vector<llvm::Value*> v(tape.code.size(), nullptr);
+    auto store_slot = [&](size_t n) {
+      if (!with_slots || tape.code[n].op == Op::Const) return;
+      llvm::Value* at = b_.CreateAdd(b_.CreateMul(llvm::ConstantInt::get(i64, n), args[6]), off);
+      b_.CreateAlignedStore(v[n], vector_at(args[5], at), llvm::MaybeAlign(4));
+    };
     llvm::Value* point[3] = {nullptr, nullptr, nullptr};
     for (size_t n = 0; n < tape.code.size(); ++n) {
       const Instr& in = tape.code[n];
@@ -106,16 +120,18 @@ class Emitter {
         const int axis = static_cast<int>(in.op) - static_cast<int>(Op::VarX);
         if (!point[axis]) point[axis] = load(args[axis]);
         v[n] = point[axis];
+        store_slot(n);
         continue;
       }
       v[n] = op(in, a, bb, c);
-    }
-    if (with_slots)
-      for (size_t n = 0; n < tape.code.size(); ++n) {
-        if (tape.code[n].op == Op::Const) continue;
-        llvm::Value* at = b_.CreateAdd(b_.CreateMul(llvm::ConstantInt::get(i64, n), args[6]), off);
-        b_.CreateAlignedStore(v[n], vector_at(args[5], at), llvm::MaybeAlign(4));
+      store_slot(n);
+      if (long_tape && n % kChunk == kChunk - 1) {
+        auto* next = llvm::BasicBlock::Create(ctx_, "chunk", fn_);
+        b_.CreateBr(next);
+        b_.SetInsertPoint(next);
       }
+    }
+
     llvm::Value* result = v.empty() ? splat(0.f) : v.back();
     b_.CreateAlignedStore(result, vector_at(args[3], off), llvm::MaybeAlign(4));
     llvm::Value* next = b_.CreateAdd(i, llvm::ConstantInt::get(i64, 1));

@@ -57,10 +57,11 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   tapes_.push_back(full);
   b.index.emplace(key_of(full), 0u);
   leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
-  build_grid(b, inner_, region, options.top, options.block, options);
+  // The inner grid may spend three quarters of the budgets, the outer one what is left.
+  build_grid(b, inner_, region, options.top, options.block, options, outer ? 0.75 : 1.0);
   if (outer) {
     has_outer_ = true;
-    build_grid(b, outer_, *outer, options.top, options.outer_block, options);
+    build_grid(b, outer_, *outer, options.top, options.outer_block, options, 1.0);
   }
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
@@ -70,7 +71,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
 }
 
 void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block,
-                              const SpatialOptions& options) {
+                              const SpatialOptions& options, double share) {
   const int depth_max = top + block;
   g.fine_f = static_cast<float>(1u << depth_max);
   g.top_n = 1u << top;
@@ -99,8 +100,16 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   std::vector<Cell> cells(1);
   const int fan = dim_ == 3 ? 8 : 4;
   // `parent_id`: the parent's tape id, interned on first need (UINT32_MAX until then).
-  auto build = [&](auto& self, uint32_t cell_index, const uint32_t* i, int depth, const Tape& parent,
-                   uint32_t* parent_id) -> void {
+  // `stale`: how many levels above this cell the tape last shrank.
+  const size_t stored_left = options.max_instructions > b.stored ? options.max_instructions - b.stored : 0;
+  const size_t stored_limit = b.stored + static_cast<size_t>(static_cast<double>(stored_left) * share);
+  // `cell_limit`: this subtree's budget of cells, as a limit on cells.size(). A cell's
+  // children share what is left of it in turn (each takes its fair part of the rest, and
+  // what it does not use goes to its siblings), so that running out leaves the space refined
+  // evenly rather than the first cells visited deeply. The budget of stored instructions is
+  // the grid's, first come first served (a subtree's own share would not hold its tapes).
+  auto build = [&](auto& self, uint32_t cell_index, const uint32_t* i, int depth, int stale, const Tape& parent,
+                   uint32_t* parent_id, size_t cell_limit) -> void {
     const uint32_t span = 1u << (depth_max - depth);
     Interval box[3];
     for (int a = 0; a < 3; ++a) {
@@ -116,6 +125,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     IntervalEvaluator& iv = b.interval;
     iv.retarget(parent);
     const Interval r = iv.eval(box[0], box[1], box[2]);
+    iv.drop_irrelevant();
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
@@ -129,12 +139,27 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // the surface (its sign is undecided), or its tape got shorter here, or the cell is still
     // coarse. Cells whose sign is decided stop at once for 2D sign pictures.
     const bool empty = !r.maybe_nan && r.lo > options.skip_above;
-    const bool worth = !empty && (sign == 0 || (!options.stop_at_sign && (shrank || depth < options.min_depth)));
-    const bool split = worth && depth < depth_max && b.stored < options.max_instructions && n > options.leaf_size &&
-                       has_choice(t) && b.cells + cells.size() + fan <= options.max_cells;
+    // In 3D a cell is split while its tape still shrinks (or did within `patience` levels
+    // above): a cell on the surface whose tape stopped shrinking gains nothing from smaller
+    // cells, and storing them all would spend the budgets long before the cells far from
+    // the first ones are refined.
+    // Shrinking enough to matter: by an eighth of the tape (3D; 2D splits on the sign).
+    const bool shrank_much = mine.code.size() * 8 <= parent.code.size() * 7;
+    const bool shrinking = shrank_much || stale < options.patience;
+    // 3D cells wholly inside the solid: rays stop before they get there (they are only
+    // evaluated after an overshoot), so they are not refined and keep a tape already stored.
+    const bool inside = dim_ == 3 && sign == kNegative;
+    const bool worth =
+        !empty && !inside && (options.stop_at_sign ? sign == 0 : (shrinking || depth < options.min_depth));
+    const bool split = worth && depth < depth_max && b.stored < stored_limit && n > options.leaf_size &&
+                       has_choice(t) && cells.size() + fan <= cell_limit;
     if (!split) {
       uint32_t id;
-      if (shrank) {
+      if (empty || inside) {
+        // Crossed without evaluating (or hardly ever evaluated): any exact tape will do, and
+        // storing this one would spend the budget where it buys nothing.
+        id = *parent_id != UINT32_MAX ? *parent_id : 0u;
+      } else if (shrank) {
         id = intern(std::move(mine));
       } else {
         if (*parent_id == UINT32_MAX) {
@@ -170,12 +195,16 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       uint32_t ci[3] = {i[0], i[1], i[2]};
       for (int a = 0; a < dim_; ++a)
         if (c & (1 << a)) ci[a] += half;
-      self(self, first + static_cast<uint32_t>(c), ci, depth + 1, t, my_id);
+      const size_t left = static_cast<size_t>(fan - c);
+      const size_t cells_left = cell_limit > cells.size() ? cell_limit - cells.size() : 0;
+      self(self, first + static_cast<uint32_t>(c), ci, depth + 1,
+           shrank_much || depth < options.min_depth ? 0 : stale + 1, t, my_id, cells.size() + cells_left / left);
     }
   };
   const uint32_t origin[3] = {0, 0, 0};
   uint32_t full_id = 0;
-  build(build, 0, origin, 0, b.full, &full_id);
+  const size_t cells_left = options.max_cells > b.cells ? options.max_cells - b.cells : 0;
+  build(build, 0, origin, 0, 0, b.full, &full_id, static_cast<size_t>(static_cast<double>(cells_left) * share) + 1);
 
   // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
   // (a cell at depth `from`).

@@ -27,7 +27,8 @@ struct SpatialOptions {
   int block = 3;               // refined top cells: blocks of 2^block cells per axis
   int outer_block = 2;         // the same for the outer grid (see SpatialField)
   size_t leaf_size = 24;       // a cell whose tape is this short is not split further
-  int min_depth = 2;           // above this depth cells split even when their tape did not shrink
+  int min_depth = 4;           // above this depth cells split even when their tape did not shrink
+  int patience = 2;            // 3D: cells split while their tape shrank within this many levels
   size_t max_cells = 1 << 21;  // a budget of octree cells: past it, cells stop splitting
   size_t max_instructions = size_t(1) << 23;  // a budget of stored tape instructions
   // Cells whose sign is decided by their interval stop splitting (2D sign pictures need
@@ -139,7 +140,9 @@ class SpatialField {
     return e == kOutside ? 0u : e;
   }
   struct Builder;
-  void build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block, const SpatialOptions& options);
+  // `share`: the part of what is left of the budgets this grid may spend.
+  void build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block, const SpatialOptions& options,
+                  double share);
 
   int dim_;
   float skip_nudge_;

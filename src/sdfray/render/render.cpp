@@ -536,8 +536,10 @@ constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
-// Renders below this many pixels x samples x instructions are interpreted (RenderOptions::Jit).
-constexpr double kJitFrom = 16777216.0;
+// Renders of fewer pixels x samples are interpreted (RenderOptions::Jit). Compiling costs
+// about 0.1 ms an instruction; running compiled saves about as much per instruction for every
+// 250,000 pixels (measured on the thesis scene and on unions of spheres).
+constexpr double kJitFrom = 262144.0;
 
 struct Worker {
   const Scene& scene;
@@ -990,7 +992,12 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       bool two = false;
       if (scene.dim == 3 && scene.shape && scene.shape->bounds.finite()) {
         const Bounds& sb = scene.shape->bounds;
-        const vec3 pad = (sb.hi - sb.lo) * 0.2f + vec3(1e-3f);
+        // Padded by at least two cells of the outer grid, so that an outer cell holding points
+        // outside the inner region is a cell's width from the shape: empty, crossed in a step.
+        const vec3 extent = region.hull(sb).hi - region.hull(sb).lo;
+        const float outer_cell =
+            std::max({extent.x, extent.y, extent.z}) / static_cast<float>(1u << (so.top + so.outer_block));
+        const vec3 pad = max((sb.hi - sb.lo) * 0.2f, vec3(2.f * outer_cell)) + vec3(1e-3f);
         Bounds inner = Bounds::box(sb.lo - pad, sb.hi + pad).intersect(region);
         if (inner.lo.x < inner.hi.x && inner.lo.y < inner.hi.y && inner.lo.z < inner.hi.z) {
           outer = region.hull(inner);
@@ -1004,7 +1011,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   // The whole tape as machine code, shared by the workers (the cells' tapes are interpreted).
   std::unique_ptr<JitKernel> kernel;
   std::string jit_missing;
-  const double jit_work = static_cast<double>(s.width) * s.height * s.samples * static_cast<double>(tape.code.size());
+  const double jit_work = static_cast<double>(s.width) * s.height * s.samples;
   // With a spatial index the whole tape serves only points outside its region: not compiled
   // unless asked for.
   if (opts.jit == RenderOptions::Jit::On ||

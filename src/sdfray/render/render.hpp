@@ -117,9 +117,9 @@ struct RenderOptions {
   enum class Prune : uint8_t { Auto, On, Off };
   Prune prune = Prune::Auto;
   // Compile the whole tape to machine code (eval/jit.hpp) where the build has LLVM: the same
-  // image, faster, after some milliseconds of compiling. Auto: when the render is large
-  // enough to pay for them (pixels x samples x instructions at least 2^24) and no spatial
-  // index serves the points; On: always (`--jit`); Off: never (`--no-jit`).
+  // image, faster, after about 0.1 ms of compiling per instruction. Auto: when the render
+  // is large enough to pay for it (pixels x samples at least 2^18) and no spatial index
+  // serves the points; On: always (`--jit`); Off: never (`--no-jit`).
   enum class Jit : uint8_t { Auto, On, Off };
   Jit jit = Jit::Auto;
 };
