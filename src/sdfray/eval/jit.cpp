@@ -78,7 +78,7 @@ class Emitter {
     // block's length (scheduling, above all). They are compiled without optimisation, in
     // blocks of kChunk instructions, which keeps compiling linear (about 50 us an instruction).
     const bool long_tape = tape.code.size() > kLongTape;
-    if (long_tape) {
+    if (long_tape || with_slots) {
       fn_->addFnAttr(llvm::Attribute::OptimizeNone);
       fn_->addFnAttr(llvm::Attribute::NoInline);
     }

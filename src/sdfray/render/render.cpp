@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstring>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -207,11 +209,11 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
   alignas(64) float x[L], y[L], z[L], f[L];
   alignas(64) int32_t state[L];  // 0: live, else 1 + Termination
   int id[L];
-  bool done[L];
+  alignas(64) uint8_t done[L], ended[L + 8] = {};
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int k = 0; k < n; ++k) {
     id[k] = k;
-    done[k] = false;
+    done[k] = 0;
     ox[k] = o[k].x, oy[k] = o[k].y, oz[k] = o[k].z;
     dx[k] = d[k].x, dy[k] = d[k].y, dz[k] = d[k].z;
     tm[k] = tmax[k], t[k] = 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f, prev[k] = 1e20f, pen[k] = 1.f;
@@ -252,24 +254,35 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       lf[k] = over ? lf[k] : fk;
       omega[k] = over ? 1.f : omega[k];
     }
+    // The rays that ended in this round, found eight lanes at a time.
     int left = 0;
     for (int k = 0; k < count; ++k) {
-      if (done[k] || state[k] == kLive) continue;
-      done[k] = true;
-      ++left;
-      MarchResult& r = out[id[k]];
-      r.steps = round + 1;
-      r.f = f[k];
-      r.reason = static_cast<Termination>(state[k] - 1);
-      r.t = state[k] == kHit ? t[k] : tm[k];
-      if (soft) penumbra[id[k]] = pen[k];
+      const uint8_t e = static_cast<uint8_t>(state[k] != kLive) & static_cast<uint8_t>(done[k] ^ 1u);
+      ended[k] = e;
+      left += e;
+    }
+    for (int k = count; k < ((count + 7) & ~7); ++k) ended[k] = 0;
+    for (int k0 = 0; left > 0 && k0 < count; k0 += 8) {
+      uint64_t w;
+      std::memcpy(&w, ended + k0, 8);
+      while (w) {
+        const int k = k0 + (std::countr_zero(w) >> 3);
+        w &= w - 1;  // each byte is 0 or 1: this clears the lowest one
+        done[k] = 1;
+        MarchResult& r = out[id[k]];
+        r.steps = round + 1;
+        r.f = f[k];
+        r.reason = static_cast<Termination>(state[k] - 1);
+        r.t = state[k] == kHit ? t[k] : tm[k];
+        if (soft) penumbra[id[k]] = pen[k];
+      }
     }
     alive -= left;
     if (left == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
     int kept = 0;
     for (int k = 0; k < count; ++k) {
       if (done[k]) continue;
-      id[kept] = id[k], done[kept] = false;
+      id[kept] = id[k], done[kept] = 0;
       ox[kept] = ox[k], oy[kept] = oy[k], oz[kept] = oz[k], dx[kept] = dx[k], dy[kept] = dy[k], dz[kept] = dz[k];
       tm[kept] = tm[k], t[kept] = t[k], omega[kept] = omega[k], lf[kept] = lf[k], ls[kept] = ls[k];
       prev[kept] = prev[k], pen[kept] = pen[k];
