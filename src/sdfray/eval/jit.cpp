@@ -51,7 +51,7 @@ std::once_flag g_init;
 bool g_init_ok = false;
 std::atomic<unsigned> g_serial{0};
 
-// Builds the IR of one tape: a loop over blocks of 16 lanes, each instruction one vector
+// Builds the IR of one tape over one block of 16 lanes, each instruction one vector
 // operation (a few for min, max, sign, smooth-min, sin and cos).
 class Emitter {
  public:
@@ -86,20 +86,15 @@ class Emitter {
     int k = 0;
     for (llvm::Argument& a : fn_->args()) args[k++] = &a;
 
+    // One block of 16 lanes per call (the caller loops): a loop here would let LLVM hoist the
+    // constants into registers, and with more of them than registers it spills them all.
     auto* entry = llvm::BasicBlock::Create(ctx_, "entry", fn_);
-    auto* loop = llvm::BasicBlock::Create(ctx_, "loop", fn_);
-    auto* done = llvm::BasicBlock::Create(ctx_, "done", fn_);
     b_.SetInsertPoint(entry);
-    // Spill slots for the calls out: made once, in the entry block.
+    // Spill slots for the calls out.
     slot_a_ = b_.CreateAlloca(vec_, nullptr, "a");
     slot_b_ = b_.CreateAlloca(vec_, nullptr, "b");
     slot_o_ = b_.CreateAlloca(vec_, nullptr, "o");
-    b_.CreateCondBr(b_.CreateICmpSGT(args[4], llvm::ConstantInt::get(i64, 0)), loop, done);
-
-    b_.SetInsertPoint(loop);
-    llvm::PHINode* i = b_.CreatePHI(i64, 2, "i");
-    i->addIncoming(llvm::ConstantInt::get(i64, 0), entry);
-    llvm::Value* off = b_.CreateMul(i, llvm::ConstantInt::get(i64, JitKernel::kBlock));
+    llvm::Value* off = llvm::ConstantInt::get(i64, 0);
     auto load = [&](llvm::Value* base) {
       return b_.CreateAlignedLoad(vec_, vector_at(base, off), llvm::MaybeAlign(4));
     };
@@ -134,10 +129,6 @@ class Emitter {
 
     llvm::Value* result = v.empty() ? splat(0.f) : v.back();
     b_.CreateAlignedStore(result, vector_at(args[3], off), llvm::MaybeAlign(4));
-    llvm::Value* next = b_.CreateAdd(i, llvm::ConstantInt::get(i64, 1));
-    i->addIncoming(next, b_.GetInsertBlock());
-    b_.CreateCondBr(b_.CreateICmpSLT(next, args[4]), loop, done);
-    b_.SetInsertPoint(done);
     b_.CreateRetVoid();
     return fn_;
   }

@@ -30,13 +30,19 @@ class JitKernel {
   // f at blocks * 16 points: x, y, z and out hold blocks * 16 floats. Safe to call from any
   // number of threads at once.
   void run(const float* x, const float* y, const float* z, float* out, int blocks) const {
-    fn_(x, y, z, out, blocks);
+    for (int b = 0; b < blocks; ++b) {
+      const int o = b * kBlock;
+      fn_(x + o, y + o, z + o, out + o, 1);
+    }
   }
   // The same, also storing every non-constant instruction's lanes: instruction i's lanes of
   // block b at slots[i * stride + 16 * b] (the batch evaluator's layout, for its materials).
   void run_slots(const float* x, const float* y, const float* z, float* out, int blocks, float* slots,
                  int64_t stride) const {
-    fn_slots_(x, y, z, out, blocks, slots, stride);
+    for (int b = 0; b < blocks; ++b) {
+      const int o = b * kBlock;
+      fn_slots_(x + o, y + o, z + o, out + o, 1, slots + o, stride);
+    }
   }
   double compile_seconds() const { return seconds_; }
 
