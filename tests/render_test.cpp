@@ -313,12 +313,42 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   EXPECT_EQ(huge.status, 65) << huge.out;
   auto bad_flag = test::run(cli() + " render " + scene + " --frobnicate");
   EXPECT_EQ(bad_flag.status, 64) << bad_flag.out;
+  auto both_jit = test::run(cli() + " render " + scene + " --jit --no-jit -o " + (dir / "j.png").string());
+  EXPECT_EQ(both_jit.status, 64) << both_jit.out;
+  EXPECT_NE(both_jit.out.find("--jit and --no-jit contradict each other"), std::string::npos) << both_jit.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "j.png"));
   // No output is left behind by a failed render.
   EXPECT_FALSE(std::filesystem::exists(dir / "k.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "v.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "h.png"));
   for (auto& e : std::filesystem::directory_iterator(dir))
     EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+// --stats says whether the tape ran compiled, and why not.
+TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  std::filesystem::create_directories(dir);
+  const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
+  const std::string base = cli() + " render " + scene + " --width 32 --height 18 --quiet --stats -o " +
+                           (dir / "s.png").string();
+  auto forced = test::run(base + " --jit");
+  EXPECT_EQ(forced.status, 0) << forced.out;
+  if (jit_built())
+    EXPECT_NE(forced.out.find("compiled  the whole tape to machine code in "), std::string::npos) << forced.out;
+  else
+    EXPECT_NE(forced.out.find("compiled  no: interpreted (this build has no compiled evaluator"), std::string::npos)
+        << forced.out;
+  auto off = test::run(base + " --no-jit");
+  EXPECT_EQ(off.status, 0) << off.out;
+  EXPECT_NE(off.out.find("compiled  no: interpreted (--no-jit)"), std::string::npos) << off.out;
+  auto small = test::run(base);
+  EXPECT_EQ(small.status, 0) << small.out;
+  if (jit_built())
+    EXPECT_NE(small.out.find("compiled  no: interpreted (the render is too small to pay for compiling; --jit "
+                             "compiles)"),
+              std::string::npos)
+        << small.out;
 }
 
 TEST(RenderCli, SetOverridesCameraAndRenderSettings) {

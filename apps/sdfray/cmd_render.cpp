@@ -74,6 +74,7 @@ int run_render(const RenderCliOptions& o) {
   const bool exr = ends_with(".exr");
   if (!ends_with(".png") && !ends_with(".ppm") && !exr)
     return report_usage(fmt::format("-o {}: the output must end in .png, .ppm or .exr", o.output));
+  if (o.no_jit && o.jit) return report_usage("--jit and --no-jit contradict each other");
   // AOV layers: a comma-separated list, repeatable; "all" names every one.
   unsigned aovs = 0;
   for (const std::string& list : o.aovs) {
@@ -141,7 +142,6 @@ int run_render(const RenderCliOptions& o) {
   ro.aovs = aovs;
   if (o.no_prune && o.prune) return report_usage("--prune and --no-prune contradict each other");
   ro.prune = o.no_prune ? RenderOptions::Prune::Off : o.prune ? RenderOptions::Prune::On : RenderOptions::Prune::Auto;
-  if (o.no_jit && o.jit) return report_usage("--jit and --no-jit contradict each other");
   ro.jit = o.no_jit ? RenderOptions::Jit::Off : o.jit ? RenderOptions::Jit::On : RenderOptions::Jit::Auto;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;

@@ -82,12 +82,12 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   g.scale = vec3{g.fine_f / size.x, g.fine_f / size.y, dim_ == 3 ? g.fine_f / size.z : 0.f};
   if (dim_ == 2) g.lo.z = 0.f;
 
-  auto intern = [&](Tape&& t) -> uint32_t {
+  auto intern = [&](const Tape& t) -> uint32_t {
     std::string k = key_of(t);
     auto it = b.index.find(k);
     if (it != b.index.end()) return it->second;
     b.stored += t.code.size();
-    tapes_.push_back(std::move(t));
+    tapes_.push_back(t);
     uint32_t id = static_cast<uint32_t>(tapes_.size() - 1);
     b.index.emplace(std::move(k), id);
     return id;
@@ -98,6 +98,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   // little more than the rounding of the lookup (which maps a point to a cell in float
   // arithmetic), so a point always lies in the box of the cell it is looked up in.
   std::vector<Cell> cells(1);
+  std::deque<Tape> scratch;  // per depth; a deque, so that growing it moves no tape in use
   const int fan = dim_ == 3 ? 8 : 4;
   // `parent_id`: the parent's tape id, interned on first need (UINT32_MAX until then).
   // `stale`: how many levels above this cell the tape last shrank.
@@ -129,7 +130,10 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
-    Tape mine;
+    // This level's scratch tape (its capacity reused from cell to cell; the children use the
+    // next level's).
+    if (scratch.size() <= static_cast<size_t>(depth)) scratch.resize(depth + 1);
+    Tape& mine = scratch[depth];
     b.simplifier.run(parent, iv.choices().data(), &mine);
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
@@ -160,12 +164,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         // storing this one would spend the budget where it buys nothing.
         id = *parent_id != UINT32_MAX ? *parent_id : 0u;
       } else if (shrank) {
-        id = intern(std::move(mine));
+        id = intern(mine);
       } else {
-        if (*parent_id == UINT32_MAX) {
-          Tape copy = parent;
-          *parent_id = intern(std::move(copy));
-        }
+        if (*parent_id == UINT32_MAX) *parent_id = intern(parent);
         id = *parent_id;
       }
       Leaf leaf;

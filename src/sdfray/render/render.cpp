@@ -20,7 +20,7 @@ namespace sdfray {
 
 uint8_t encode_channel(float v, float gamma) {
   v = v != v ? 0.f : std::clamp(v, 0.f, 1.f);
-  if (gamma != 1.f) v = std::pow(v, 1.f / gamma);
+  if (gamma != 1.f && v > 0.f && v < 1.f) v = std::pow(v, 1.f / gamma);  // 0 and 1 stay
   return static_cast<uint8_t>(v * 255.f + 0.5f);
 }
 
