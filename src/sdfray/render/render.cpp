@@ -190,18 +190,17 @@ class PacketField {
   TapeRunner runner_;
 };
 
-// The packet marcher: the same loop as march(), for up to kLanes rays at once; rays that stop
-// leave the packet, so each batch evaluation covers only live rays.
+// The packet marchers: the same steps as march(), for up to kLanes rays at once.
 //
 // With `penumbra`, the rays are shadow rays: penumbra[i] receives the light's visibility in
 // [0, 1] by Quilez's improved soft-shadow estimate (2018): at each step the closest approach to
 // the occluder is estimated from two consecutive distances, and the visibility is the smallest
 // k * (that distance) / (distance along the ray) seen; a hit gives 0.
-// The packet marcher where every live ray is evaluated in every round (no cells to cross):
-// the same steps as march_packet's, with the rays' state in arrays packed in the order the
-// rays are evaluated, updated by one branch-free loop the compiler vectorises. Rays that end
-// stay in place (their lanes still evaluated, their results kept) until leaving drops a whole
-// block of 16 lanes; then the packet is packed again.
+//
+// march_dense: every live ray is evaluated in every round (no cells to cross), with the rays'
+// state in arrays packed in the order the rays are evaluated, updated by one branch-free loop
+// the compiler vectorises. Rays that end stay in place (their lanes still evaluated, their
+// results kept) until leaving drops a whole block of 16 lanes; then the packet is packed again.
 void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
                  const RenderSettings& s, MarchResult* out, float* penumbra) {
   constexpr int L = BatchEvaluator::kLanes;
@@ -294,56 +293,53 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     if (!done[k] && s.max_steps <= 0) out[id[k]].t = tm[k], out[id[k]].reason = Termination::MaxSteps;
 }
 
+// march_packet: march_dense, or, where a spatial index has empty cells, rays that cross
+// them in one step each; rays that stop leave the packet at once.
 void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
+  // With a spatial index, cells known to hold no surface (nor any point within epsilon of
+  // one) are crossed without evaluating: the ray moves to the cell's exit in one step. Soft
+  // shadows need the field along the way, so they do not skip.
+  const SpatialField* sp = be.spatial();
+  if (!sp || penumbra || !sp->has_empty_cells()) return march_dense(be, n, o, d, tmax, s, out, penumbra);
   constexpr int L = BatchEvaluator::kLanes;
-  alignas(64) float x[L], y[L], z[L], f[L], t[L], prev[L], omega[L], last_f[L], last_step[L];
+  alignas(64) float x[L], y[L], z[L], f[L], t[L], omega[L], last_f[L], last_step[L];
   int live[L], evals[L];
   int count = n;
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int i = 0; i < n; ++i) {
     live[i] = i;
     t[i] = 0.f;
-    prev[i] = 1e20f;
     omega[i] = omega0;
     last_f[i] = 0.f;
     last_step[i] = 0.f;
     evals[i] = 0;
     out[i] = MarchResult{};
-    if (penumbra) penumbra[i] = 1.f;
   }
-  // With a spatial index, cells known to hold no surface (nor any point within epsilon of
-  // one) are crossed without evaluating: the ray moves to the cell's exit in one step. Soft
-  // shadows need the field along the way, so they do not skip.
-  const SpatialField* sp = be.spatial();
-  const bool skip = sp && !penumbra && sp->has_empty_cells();
-  if (!skip) return march_dense(be, n, o, d, tmax, s, out, penumbra);
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
   // thousand cells, the bound on the rounds).
   int eval_lane[L];
-  const int rounds = s.max_steps + (skip ? 4096 : 0);
+  const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
     for (int k = 0; k < count; ++k) {
       int i = live[k];
       vec3 p = o[i] + d[i] * t[i];
-      if (skip) {
-        const float exit = sp->empty_exit(p, d[i]);
-        if (exit >= 0.f) {
-          MarchResult& r = out[i];
-          t[i] += exit;
-          last_f[i] = 0.f;
-          last_step[i] = 0.f;
-          omega[i] = omega0;
-          if (t[i] >= tmax[i]) {
-            r.t = tmax[i];
-            r.reason = Termination::MaxDistance;
-            if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
-            continue;
-          }
-          live[kept++] = i;
+      const float exit = sp->empty_exit(p, d[i]);
+      if (exit >= 0.f) {
+        MarchResult& r = out[i];
+        t[i] += exit;
+        last_f[i] = 0.f;
+        last_step[i] = 0.f;
+        omega[i] = omega0;
+        if (t[i] >= tmax[i]) {
+          r.t = tmax[i];
+          r.reason = Termination::MaxDistance;
+          if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
           continue;
         }
+        live[kept++] = i;
+        continue;
       }
       eval_lane[ne] = i;
       x[ne] = p.x;
@@ -378,15 +374,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       if (is_hit(f[k], s)) {
         r.t = t[i];
         r.reason = Termination::Hit;
-        if (penumbra) penumbra[i] = 0.f;
         continue;
-      }
-      if (penumbra) {
-        const float h = f[k];
-        const float yy = h * h / (2.f * prev[i]);
-        const float dd = std::sqrt(std::max(h * h - yy * yy, 0.f));
-        penumbra[i] = std::min(penumbra[i], s.shadow_softness * dd / std::max(1e-6f, t[i] - yy));
-        prev[i] = h;
       }
       last_f[i] = f[k];
       last_step[i] = f[k] * s.relaxation * omega[i];
