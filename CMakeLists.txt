@@ -56,6 +56,14 @@ add_library(sdfray::core ALIAS sdfray_core)
 if(SDFRAY_NATIVE AND SDFRAY_HAS_MARCH_NATIVE)
   set_source_files_properties(src/sdfray/eval/batch.cpp PROPERTIES COMPILE_OPTIONS -mprefer-vector-width=512)
 endif()
+# The packet marchers' update loops keep ended rays' state by writing it back unchanged: let
+# the compiler store every lane instead of masking the stores (masked stores are microcoded
+# on AMD's cores). Every array they write is the marcher's own, on its stack.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-fallow-store-data-races SDFRAY_HAS_STORE_DATA_RACES)
+if(SDFRAY_HAS_STORE_DATA_RACES)
+  set_property(SOURCE src/sdfray/render/render.cpp APPEND PROPERTY COMPILE_OPTIONS -fallow-store-data-races)
+endif()
 target_include_directories(sdfray_core PUBLIC src)
 if(SDFRAY_JIT AND TARGET sdfray_llvm)
   target_link_libraries(sdfray_core PRIVATE sdfray_llvm)

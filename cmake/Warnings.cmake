@@ -2,9 +2,11 @@
 add_library(sdfray_warnings INTERFACE)
 target_compile_options(sdfray_warnings INTERFACE -Wall -Wextra -Wshadow=local -Werror=switch
   -Wno-missing-field-initializers)
-# sqrt and friends never set errno here, which lets the lane loops of the batch evaluator
-# vectorise; results are unchanged (IEEE semantics are kept: no -ffast-math).
-target_compile_options(sdfray_warnings INTERFACE -fno-math-errno)
+# sqrt and friends never set errno here, and floating-point exceptions are never trapped or
+# read, which lets the lane loops vectorise (a float operation under a condition may then be
+# computed for every lane and blended, without AVX-512's masks); results are unchanged (IEEE
+# semantics are kept: no -ffast-math, no reassociation).
+target_compile_options(sdfray_warnings INTERFACE -fno-math-errno -fno-trapping-math)
 
 if(SDFRAY_NATIVE)
   include(CheckCXXCompilerFlag)

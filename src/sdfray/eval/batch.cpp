@@ -1,6 +1,8 @@
 #include "sdfray/eval/batch.hpp"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <limits>
 
@@ -33,7 +35,16 @@ BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-constexpr int kBlock = 16;  // lanes per SIMD block: one AVX-512 register of floats
+constexpr int kBlock = 16;
+
+// m ? x : y by masks, with both values loaded for every lane. A ternary over array elements
+// reads one of them under a condition, which the vectoriser turns into masked loads; GCC 12
+// gives the second half of a 16-lane block the first half's mask on AVX2, so the lane loops
+// never leave it a conditional load.
+inline float pick(bool m, float x, float y) {
+  const uint32_t mask = 0u - static_cast<uint32_t>(m);
+  return std::bit_cast<float>((std::bit_cast<uint32_t>(x) & mask) | (std::bit_cast<uint32_t>(y) & ~mask));
+}  // lanes per SIMD block: one AVX-512 register of floats
 
 // Runs instructions `prog[0..count)` of `code` over `blocks` blocks of 16 lanes, each
 // instruction's lanes in `base + index * kLanes`. The lanes past the caller's count hold copies
@@ -94,16 +105,16 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
       case Op::Mul: SDFRAY_LANES(a[i] * b[i]) break;
       case Op::Div: SDFRAY_LANES(a[i] / b[i]) break;
       case Op::Min:
-        SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] < a[i] ? b[i] : a[i])) break;
+        SDFRAY_LANES(pick((a[i] != a[i]) | (b[i] != b[i]), kNaN, pick(b[i] < a[i], b[i], a[i]))) break;
       case Op::Max:
-        SDFRAY_LANES((a[i] != a[i] || b[i] != b[i]) ? kNaN : (b[i] > a[i] ? b[i] : a[i])) break;
+        SDFRAY_LANES(pick((a[i] != a[i]) | (b[i] != b[i]), kNaN, pick(b[i] > a[i], b[i], a[i]))) break;
       case Op::Pow: for (int i = 0; i < n; ++i) o[i] = std::pow(a[i], b[i]); break;
       case Op::Atan2: for (int i = 0; i < n; ++i) o[i] = std::atan2(a[i], b[i]); break;
       case Op::Mod: SDFRAY_LANES(std::fma(-b[i], std::floor(a[i] / b[i]), a[i])) break;
       case Op::Less: SDFRAY_LANES(a[i] < b[i] ? 1.f : 0.f) break;
       case Op::LessEqual: SDFRAY_LANES(a[i] <= b[i] ? 1.f : 0.f) break;
       case Op::Equal: SDFRAY_LANES(a[i] == b[i] ? 1.f : 0.f) break;
-      case Op::Select: SDFRAY_LANES(a[i] != 0.f ? b[i] : c[i]) break;
+      case Op::Select: SDFRAY_LANES(pick(a[i] != 0.f, b[i], c[i])) break;
       case Op::SmoothMin: SDFRAY_LANES(smooth_min(a[i], b[i], c[i])) break;
       case Op::Material: SDFRAY_LANES(a[i]) break;
       case Op::MulAdd: SDFRAY_LANES(std::fma(a[i], b[i], c[i])) break;

@@ -193,9 +193,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     uint32_t* my_id = shrank ? &unknown : parent_id;
     const uint32_t half = span / 2;
     for (int c = 0; c < fan; ++c) {
-      uint32_t ci[3] = {i[0], i[1], i[2]};
-      for (int a = 0; a < dim_; ++a)
-        if (c & (1 << a)) ci[a] += half;
+      uint32_t ci[3];
+      for (int a = 0; a < 3; ++a) ci[a] = i[a] + (a < dim_ ? ((static_cast<uint32_t>(c) >> a) & 1u) * half : 0u);
       const size_t left = static_cast<size_t>(fan - c);
       const size_t cells_left = cell_limit > cells.size() ? cell_limit - cells.size() : 0;
       self(self, first + static_cast<uint32_t>(c), ci, depth + 1,

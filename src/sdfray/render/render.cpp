@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <thread>
+#include <type_traits>
 
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
@@ -232,27 +233,39 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     }
     be.eval(x, y, z, count, f);
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
-    for (int k = 0; k < count; ++k) {
-      const float fk = f[k];
-      // An over-relaxed step that overshot: back to the last point, a plain step from there.
-      const bool over = omega[k] > 1.f && std::fabs(fk) + std::fabs(lf[k]) < ls[k];
-      const bool hit = !over && (abs_hit ? std::fabs(fk) < eps : fk < eps);
-      if (soft) {
-        const float h = fk;
-        const float yy = h * h / (2.f * prev[k]);
-        const float dd = std::sqrt(std::max(h * h - yy * yy, 0.f));
-        const float p = std::min(pen[k], softness * dd / std::max(1e-6f, t[k] - yy));
-        pen[k] = hit ? 0.f : over ? pen[k] : p;
-        prev[k] = hit || over ? prev[k] : h;
+    // Every load unconditional and the tests combined bitwise, so that the loop has no
+    // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
+    auto update = [&](auto soft_c) {
+      constexpr bool kSoft = decltype(soft_c)::value;
+      for (int k = 0; k < count; ++k) {
+        const float fk = f[k], lfk = lf[k], lsk = ls[k], tk = t[k], om = omega[k];
+        // An over-relaxed step that overshot: back to the last point, a plain step from there.
+        const bool over = (om > 1.f) & (std::fabs(fk) + std::fabs(lfk) < lsk);
+        const bool near = (abs_hit & (std::fabs(fk) < eps)) | (!abs_hit & (fk < eps));
+        const bool hit = !over & near;
+        if constexpr (kSoft) {
+          const float h = fk, pv = prev[k], pk = pen[k];
+          const float yy = h * h / (2.f * pv);
+          const float dd = std::sqrt(std::max(h * h - yy * yy, 0.f));
+          const float p = std::min(pk, softness * dd / std::max(1e-6f, tk - yy));
+          pen[k] = hit ? 0.f : over ? pk : p;
+          prev[k] = (hit | over) ? pv : h;
+        }
+        // Both sides of each choice computed first (a float operation under a condition
+        // would be a branch: it might trap).
+        const float back_step = lfk * relax, next_step = fk * relax * om, back = tk - lsk;
+        const float step = over ? back_step : next_step;
+        const float tn = (over ? back : tk) + step;
+        const int32_t far_or = (!over & (tn >= tm[k])) ? kFar : out_of_steps;
+        state[k] = hit ? kHit : far_or;
+        t[k] = hit ? tk : tn;
+        ls[k] = step;
+        lf[k] = over ? lfk : fk;
+        omega[k] = over ? 1.f : om;
       }
-      const float step = over ? lf[k] * relax : fk * relax * omega[k];
-      const float tn = (over ? t[k] - ls[k] : t[k]) + step;
-      state[k] = hit ? kHit : (!over && tn >= tm[k]) ? kFar : out_of_steps;
-      t[k] = hit ? t[k] : tn;
-      ls[k] = step;
-      lf[k] = over ? lf[k] : fk;
-      omega[k] = over ? 1.f : omega[k];
-    }
+    };
+    if (soft) update(std::true_type{});
+    else update(std::false_type{});
     // The rays that ended in this round, found eight lanes at a time.
     int left = 0;
     for (int k = 0; k < count; ++k) {
