@@ -10,6 +10,7 @@
 
 #include "sdfray/eval/interval.hpp"
 #include "sdfray/eval/spatial.hpp"
+#include "sdfray/lang/evaluate.hpp"
 #include "sdfray/render/render.hpp"
 #include "sdfray/scene/vm_import.hpp"
 #include "test_util.hpp"
@@ -161,6 +162,64 @@ TEST(Prune, ProsperoSignPictureIsTheUnprunedOne) {
   size_t inside = 0;
   for (size_t i = 0; i < big.image.rgb.size(); i += 3) inside += big.image.rgb[i] == 0;
   EXPECT_EQ(inside, 132816u);
+}
+
+// Sign pictures pruned per screen tile (render/sign_picture.hpp): random unions, intersections
+// and smooth blends of circles and boxes, seen off-centre in pictures of awkward sizes, and a
+// field that is NaN on half the plane (white there), give the unpruned bytes on 1 and 3
+// threads; tiles are decided by their intervals and the rest evaluated with shorter tapes.
+TEST(Prune, SignPictureTilesAreTheWholeTapesPixels) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> u(-1.f, 1.f), r(0.02f, 0.2f);
+  const int sizes[5][2] = {{203, 117}, {64, 300}, {1, 1}, {257, 129}, {300, 200}};
+  for (int trial = 0; trial < 5; ++trial) {
+    std::string text = "render { style: \"sign\", width: " + std::to_string(sizes[trial][0]) +
+                       ", height: " + std::to_string(sizes[trial][1]) + " }\nview { center: [0.13, -0.07], size: 1.9 }\n";
+    // Trial 4: the edges of huge circles, nearly straight, where the intervals are tight.
+    std::string shape = trial == 3   ? "circle(0.4).warp(p => [sqrt(p.x), p.y])"
+                        : trial == 4 ? "(circle(20).translate([20.52, 0]) & circle(30).translate([0, -30.31]))"
+                                     : "circle(0.3)";
+    const char* ops[3] = {" | ", " & ", " - "};
+    for (int i = 0; i < 120; ++i) {
+      char buf[200];
+      if (i % 2) std::snprintf(buf, sizeof buf, "circle(%.4f).translate([%.4f, %.4f])", r(rng), u(rng), u(rng));
+      else std::snprintf(buf, sizeof buf, "box([%.4f, %.4f]).rotate(%.3f).translate([%.4f, %.4f])", r(rng), r(rng),
+                         u(rng) * 3.f, u(rng), u(rng));
+      if (i % 7 == 3) shape = "smooth_union(" + shape + ", " + buf + ", 0.05)";
+      else shape = "(" + shape + ops[i % 5 == 4 ? (i % 2 ? 1 : 2) : 0] + buf + ")";
+    }
+    text += "scene = " + shape + ";\n";
+    LoadResult l = load_scene_text("random.sdfr", text);
+    ASSERT_TRUE(l) << l.error->format();
+    RenderOptions on, off, three;
+    on.prune = three.prune = RenderOptions::Prune::On;
+    off.prune = RenderOptions::Prune::Off;
+    on.threads = 1;
+    three.threads = 3;
+    RenderResult a = render(*l.scene, on), b = render(*l.scene, off), c = render(*l.scene, three);
+    ASSERT_TRUE(a.stats.pruned);
+    EXPECT_TRUE(a.stats.prune.screen_tiles);
+    EXPECT_EQ(a.image.rgb, b.image.rgb) << "trial " << trial;
+    EXPECT_EQ(c.image.rgb, b.image.rgb) << "trial " << trial;
+    if (trial == 0) {
+      EXPECT_GT(a.stats.prune.empty, 0u);  // tiles decided by their interval
+      EXPECT_LT(a.stats.primary_steps, a.stats.primary_rays);
+      EXPECT_LT(static_cast<double>(a.stats.tape_instructions) / a.stats.tape_groups, 0.5 * a.stats.prune.full_size);
+    }
+    if (trial == 3) {
+      size_t white = 0;
+      for (size_t i = 0; i < b.image.rgb.size(); i += 3) white += b.image.rgb[i] == 255;
+      EXPECT_GT(white, b.image.rgb.size() / 3 / 3);  // x < 0: NaN, drawn white
+    }
+  }
+  // Supersampled pictures keep the spatial index.
+  LoadResult l = load_scene_text("s.sdfr", "render { style: \"sign\", width: 40, height: 30, samples: 4 }\n"
+                                           "scene = circle(0.5) | box([0.2, 0.3]).translate([0.5, 0]);\n");
+  ASSERT_TRUE(l) << l.error->format();
+  RenderOptions on;
+  on.prune = RenderOptions::Prune::On;
+  RenderResult ss = render(*l.scene, on);
+  EXPECT_FALSE(ss.stats.prune.screen_tiles);
 }
 
 }  // namespace

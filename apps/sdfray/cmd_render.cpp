@@ -212,7 +212,8 @@ int run_render(const RenderCliOptions& o) {
     if (st.pruned)
       j["prune"] = {{"cells", st.prune.cells}, {"leaves", st.prune.leaves}, {"tapes", st.prune.tapes},
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
-                    {"build_seconds", st.prune.seconds}};
+                    {"build_seconds", st.prune.seconds},
+                    {"method", st.prune.screen_tiles ? "tiles" : "cells"}, {"decided", st.prune.empty}};
     j["jit"] = st.jit;
     j["jit_seconds"] = st.jit_seconds;
     j["relaxation"] = field.relaxation;
@@ -226,7 +227,13 @@ int run_render(const RenderCliOptions& o) {
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
-    if (st.pruned)
+    if (st.pruned && st.prune.screen_tiles)
+      s += fmt::format("pruning   per screen tile: {} tiles on intervals ({} decided, {} levels), {:.1f} "
+                       "instructions per leaf tile on average, {:.1f} ms of intervals and simplifying per thread; "
+                       "{:.1f} instructions per evaluation\n",
+                       st.prune.cells, st.prune.empty, st.prune.depth, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
+                       st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
+    else if (st.pruned)
       s += fmt::format("pruning   {} cells (depth {}), {} distinct tapes, {:.1f} instructions per leaf on average, "
                        "built in {:.1f} ms; {:.1f} instructions per evaluation\n",
                        st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.mean_leaf_size, st.prune.seconds * 1e3,

@@ -414,26 +414,66 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
   uint8_t* ch = choices_.data();
   for (size_t i = 0; i < n; ++i) {
     const Instr& in = code[i];
-    if ((in.op == Op::Mul || in.op == Op::MulAdd) && in.a == in.b) {
-      // x * x is a square, never negative: the general product of [-s, s] with itself would
-      // give [-s^2, s^2] and send a later sqrt to "maybe NaN". The fused x * x + c rounds
-      // once and is monotone in |x| and c.
-      const Interval& x = v[in.a];
-      const float m_lo = x.lo > 0.f ? x.lo : (x.hi < 0.f ? -x.hi : 0.f);
-      const float m_hi = std::max(std::fabs(x.lo), std::fabs(x.hi));
-      if (in.op == Op::Mul) {
-        v[i] = {m_lo * m_lo, m_hi * m_hi, x.maybe_nan};
-      } else {
-        const Interval& c = v[in.c];
-        v[i] = {std::fma(m_lo, m_lo, c.lo), std::fma(m_hi, m_hi, c.hi), x.maybe_nan || c.maybe_nan};
-        if (v[i].lo != v[i].lo || v[i].hi != v[i].hi) v[i] = Interval::everything();
-      }
-    } else {
-      v[i] = interval_op(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+    uint8_t choice = kBoth;
+    // The commonest opcodes inline (the same arithmetic as interval_op), the rest through it.
+    switch (in.op) {
+      case Op::Const:
+        v[i] = Interval::point(in.imm);
+        break;
+      case Op::VarX:
+        v[i] = x;
+        break;
+      case Op::VarY:
+        v[i] = y;
+        break;
+      case Op::VarZ:
+        v[i] = z;
+        break;
+      case Op::Add:
+        v[i] = add_iv(v[in.a], v[in.b]);
+        break;
+      case Op::Sub:
+        v[i] = sub_iv(v[in.a], v[in.b]);
+        break;
+      case Op::Neg:
+        v[i] = {-v[in.a].hi, -v[in.a].lo, v[in.a].maybe_nan};
+        break;
+      case Op::Min:
+        v[i] = min_iv(v[in.a], v[in.b]);
+        choice = interval_choice(Op::Min, v[in.a], v[in.b], v[in.b]);
+        break;
+      case Op::Max:
+        v[i] = max_iv(v[in.a], v[in.b]);
+        choice = interval_choice(Op::Max, v[in.a], v[in.b], v[in.b]);
+        break;
+      case Op::Mul:
+      case Op::MulAdd:
+        if (in.a == in.b) {
+          // x * x is a square, never negative: the general product of [-s, s] with itself would
+          // give [-s^2, s^2] and send a later sqrt to "maybe NaN". The fused x * x + c rounds
+          // once and is monotone in |x| and c.
+          const Interval& xa = v[in.a];
+          const float m_lo = xa.lo > 0.f ? xa.lo : (xa.hi < 0.f ? -xa.hi : 0.f);
+          const float m_hi = std::max(std::fabs(xa.lo), std::fabs(xa.hi));
+          if (in.op == Op::Mul) {
+            v[i] = {m_lo * m_lo, m_hi * m_hi, xa.maybe_nan};
+          } else {
+            const Interval& c = v[in.c];
+            v[i] = {std::fma(m_lo, m_lo, c.lo), std::fma(m_hi, m_hi, c.hi), xa.maybe_nan || c.maybe_nan};
+            if (v[i].lo != v[i].lo || v[i].hi != v[i].hi) v[i] = Interval::everything();
+          }
+        } else if (in.op == Op::Mul) {
+          v[i] = mul_iv(v[in.a], v[in.b]);
+        } else {
+          v[i] = interval_op(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+        }
+        break;
+      default:
+        v[i] = interval_op(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+        if (in.op == Op::SmoothMin || in.op == Op::Select) choice = interval_choice(in.op, v[in.a], v[in.b], v[in.c]);
+        break;
     }
-    const bool choice =
-        in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin || in.op == Op::Select;
-    ch[i] = choice ? interval_choice(in.op, v[in.a], v[in.b], v[in.c]) : uint8_t(kBoth);
+    ch[i] = choice;
   }
   return n ? v[n - 1] : Interval::everything();
 }

@@ -60,6 +60,9 @@ struct SpatialStats {
   double mean_leaf_size = 0;                // over leaves, unweighted
   int depth = 0;
   double seconds = 0;  // to build
+  // Pruned per screen tile (render/sign_picture.hpp) rather than by this index: cells are the
+  // tiles run on intervals, empty the tiles their interval decided, depth the levels.
+  bool screen_tiles = false;
 };
 
 class SpatialField {

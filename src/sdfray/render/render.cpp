@@ -16,6 +16,7 @@
 #include "sdfray/eval/gradient.hpp"
 #include "sdfray/eval/jit.hpp"
 #include "sdfray/eval/spatial.hpp"
+#include "sdfray/render/sign_picture.hpp"
 
 namespace sdfray {
 
@@ -113,6 +114,17 @@ MarchResult march(PointEvaluator& field, vec3 o, vec3 d, float tmax, const Rende
 }
 
 namespace {
+
+// The plane point a 2D picture samples at picture coordinates (px, py) (pixels from the
+// top-left corner, y down). One compiled body for every caller, so that every path (the packets,
+// the sign pictures' tiles) samples the same floats whatever the compiler contracts inline.
+[[gnu::noinline]] float plane_x(const Scene& scene, float px) {
+  const float aspect = static_cast<float>(scene.render.width) / scene.render.height;
+  return scene.view.center.x + (px / scene.render.width - 0.5f) * scene.view.size * aspect;
+}
+[[gnu::noinline]] float plane_y(const Scene& scene, float py) {
+  return scene.view.center.y + (0.5f - py / scene.render.height) * scene.view.size;
+}
 
 // The field as the packets see it: the whole tape through one batch evaluator, or, with a
 // spatial index, each lane's cell tape (lanes that share a tape are evaluated together).
@@ -868,15 +880,13 @@ struct Worker {
           if (centre[i]) store_aov(*out, x0 + owner[i] % kTile, y0 + owner[i] / kTile, aov[i]);
       n = 0;
     };
-    const float aspect = static_cast<float>(s.width) / s.height;
     for (int sy = 0; sy < side; ++sy)
       for (int sx = 0; sx < side; ++sx)
         for (int y = y0; y < y1; ++y)
           for (int x = x0; x < x1; ++x) {
             float px = x + (sx + 0.5f) / side, py = y + (sy + 0.5f) / side;
             if (scene.dim == 2) {
-              q[n] = {scene.view.center.x + (px / s.width - 0.5f) * scene.view.size * aspect,
-                      scene.view.center.y + (0.5f - py / s.height) * scene.view.size};
+              q[n] = {plane_x(scene, px), plane_y(scene, py)};
             } else {
               dir[n] = cam.direction(px, py);
             }
@@ -966,6 +976,36 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::unique_ptr<SpatialField> spatial;
   const bool prune = opts.prune == RenderOptions::Prune::On ||
                      (opts.prune == RenderOptions::Prune::Auto && scene.dim == 2 && tape.code.size() >= kPruneFrom);
+  // Sign pictures (one sample, no AOVs) prune per screen tile instead (render/sign_picture.hpp).
+  if (prune && scene.dim == 2 && s.style == Style2D::Sign && s.samples == 1 && !aov) {
+    std::vector<float> xs(static_cast<size_t>(s.width)), ys(static_cast<size_t>(s.height));
+    for (int x = 0; x < s.width; ++x) xs[x] = plane_x(scene, static_cast<float>(x) + 0.5f);
+    for (int y = 0; y < s.height; ++y) ys[y] = plane_y(scene, static_cast<float>(y) + 0.5f);
+    const int sign_threads =
+        opts.threads > 0 ? opts.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    SignPictureStats ss;
+    render_sign_picture(tape, xs, ys, sign_threads, &result.image, &ss);
+    if (opts.progress) opts.progress(1.0);
+    RenderStats& st = result.stats;
+    st.primary_rays = static_cast<uint64_t>(s.width) * s.height;
+    st.primary_steps = ss.pixels;
+    st.tape_instructions = ss.instructions;
+    st.tape_groups = ss.groups;
+    st.pruned = true;
+    st.prune.screen_tiles = true;
+    st.prune.cells = ss.tiles;
+    st.prune.leaves = ss.decided + ss.leaves;
+    st.prune.empty = ss.decided;
+    st.prune.tapes = ss.tiles - ss.decided;
+    st.prune.full_size = tape.code.size();
+    st.prune.mean_leaf_size = ss.leaves ? static_cast<double>(ss.leaf_tape_total) / ss.leaves : 0.0;
+    st.prune.depth = ss.levels;
+    st.prune.seconds = ss.interval_seconds / sign_threads;
+    st.jit_missing = "the tiles' tapes are interpreted";
+    st.threads = sign_threads;
+    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
+  }
   if (prune && tape.code.size() >= kPruneFrom) {
     Bounds region;
     if (scene.dim == 2) {

@@ -1,0 +1,171 @@
+#include "sdfray/render/sign_picture.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <barrier>
+#include <chrono>
+#include <cstring>
+#include <thread>
+
+#include "sdfray/eval/batch.hpp"
+#include "sdfray/eval/interval.hpp"
+#include "sdfray/ir/simplify.hpp"
+
+namespace sdfray {
+
+namespace {
+
+struct Tile {
+  int x0, y0;       // top-left pixel
+  uint32_t parent;  // the parent's index in the previous level (its tape)
+};
+
+// One thread's workspace and counts.
+struct TileWorker {
+  explicit TileWorker(const Tape& full) : interval(full) {}
+  IntervalEvaluator interval;
+  Simplifier simplifier;
+  TapeRunner runner;
+  SignPictureStats stats;
+  double seconds = 0;
+};
+
+void fill(Image8* image, int x0, int y0, int x1, int y1, uint8_t v) {
+  for (int y = y0; y < y1; ++y)
+    std::memset(&image->rgb[(static_cast<size_t>(y) * image->width + x0) * 3], v, static_cast<size_t>(x1 - x0) * 3);
+}
+
+}  // namespace
+
+void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const std::vector<float>& ys, int threads,
+                         Image8* image, SignPictureStats* stats, int leaf) {
+  const int width = image->width, height = image->height;
+  *stats = SignPictureStats{};
+  if (width <= 0 || height <= 0) return;
+  int size = std::max(leaf, 1);
+  while (size < width || size < height) size *= 2;
+  threads = std::max(1, threads);
+
+  std::vector<Tile> level{{0, 0, 0}}, next;
+  std::vector<Tape> tapes[2];  // this level's tile tapes, and the previous level's
+  std::vector<uint8_t> split;
+  int cur = 0;
+  bool first = true, finished = false;
+  std::atomic<size_t> next_tile{0};
+  std::vector<std::unique_ptr<TileWorker>> workers;
+  for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<TileWorker>(tape));
+
+  auto process = [&](TileWorker& w, size_t index) {
+    const Tile& tile = level[index];
+    const Tape& parent = first ? tape : tapes[cur ^ 1][tile.parent];
+    const int x1 = std::min(tile.x0 + size, width), y1 = std::min(tile.y0 + size, height);
+    const auto t0 = std::chrono::steady_clock::now();
+    // The tile's pixel centres span [xs[x0], xs[x1 - 1]] x [ys[y1 - 1], ys[y0]]: the box holds
+    // every point the tile samples, and nothing needs padding.
+    const float xa = xs[tile.x0], xb = xs[x1 - 1], ya = ys[y1 - 1], yb = ys[tile.y0];
+    w.interval.retarget(parent);
+    const Interval r = w.interval.eval({std::min(xa, xb), std::max(xa, xb), false},
+                                       {std::min(ya, yb), std::max(ya, yb), false}, {0.f, 0.f, false});
+    ++w.stats.tiles;
+    // Black where f < 0; white where f >= 0 or NaN.
+    if (!r.maybe_nan && r.hi < 0.f) {
+      fill(image, tile.x0, tile.y0, x1, y1, 0);
+      ++w.stats.decided;
+      w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return;
+    }
+    if (r.lo >= 0.f) {
+      fill(image, tile.x0, tile.y0, x1, y1, 255);
+      ++w.stats.decided;
+      w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return;
+    }
+    w.interval.drop_irrelevant();
+    Tape& mine = tapes[cur][index];
+    w.simplifier.run(parent, w.interval.choices().data(), &mine);
+    w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (size > leaf) {
+      split[index] = 1;
+      return;
+    }
+    // A leaf: its pixels, kLanes at a time, with the tile's tape.
+    constexpr int L = BatchEvaluator::kLanes;
+    alignas(64) float px[L], py[L], pz[L] = {}, f[L];
+    int at[L];
+    int n = 0;
+    ++w.stats.leaves;
+    w.stats.leaf_tape_total += mine.code.size();
+    auto flush = [&] {
+      w.runner.eval(mine, px, py, pz, n, f);
+      w.stats.pixels += static_cast<uint64_t>(n);
+      const uint64_t groups = static_cast<uint64_t>((n + 15) / 16);
+      w.stats.groups += groups;
+      w.stats.instructions += groups * mine.code.size();
+      for (int k = 0; k < n; ++k) {
+        const uint8_t v = f[k] < 0.f ? 0 : 255;
+        uint8_t* p = &image->rgb[static_cast<size_t>(at[k]) * 3];
+        p[0] = p[1] = p[2] = v;
+      }
+      n = 0;
+    };
+    for (int y = tile.y0; y < y1; ++y)
+      for (int x = tile.x0; x < x1; ++x) {
+        px[n] = xs[x], py[n] = ys[y];
+        at[n] = y * width + x;
+        if (++n == L) flush();
+      }
+    if (n) flush();
+  };
+
+  // Between levels (one thread, the others waiting): the split tiles' quarters become the
+  // next level, in order.
+  auto advance = [&]() noexcept {
+    ++stats->levels;
+    next.clear();
+    const int half = size / 2;
+    for (size_t i = 0; i < level.size(); ++i) {
+      if (!split[i]) continue;
+      for (int q = 0; q < 4; ++q) {
+        const int x0 = level[i].x0 + (q & 1) * half, y0 = level[i].y0 + (q >> 1) * half;
+        if (x0 < width && y0 < height) next.push_back({x0, y0, static_cast<uint32_t>(i)});
+      }
+    }
+    level.swap(next);
+    size = half;
+    first = false;
+    cur ^= 1;
+    finished = level.empty();
+    if (!finished) {
+      if (tapes[cur].size() < level.size()) tapes[cur].resize(level.size());
+      split.assign(level.size(), 0);
+    }
+    next_tile.store(0, std::memory_order_relaxed);
+  };
+  tapes[cur].resize(1);
+  split.assign(1, 0);
+  std::barrier sync(threads, advance);
+  auto run = [&](int id) {
+    TileWorker& w = *workers[id];
+    while (true) {
+      for (size_t i; (i = next_tile.fetch_add(1, std::memory_order_relaxed)) < level.size();) process(w, i);
+      sync.arrive_and_wait();
+      if (finished) return;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(run, i);
+  run(0);
+  for (std::thread& t : pool) t.join();
+  for (const auto& w : workers) {
+    stats->tiles += w->stats.tiles;
+    stats->decided += w->stats.decided;
+    stats->leaves += w->stats.leaves;
+    stats->pixels += w->stats.pixels;
+    stats->instructions += w->stats.instructions;
+    stats->groups += w->stats.groups;
+    stats->leaf_tape_total += w->stats.leaf_tape_total;
+    stats->interval_seconds += w->seconds;
+  }
+}
+
+}  // namespace sdfray
