@@ -180,7 +180,8 @@ def row_models(runs, tmp):
     build = jp["prune"]["build_seconds"] * 1000.0
     rows.append(("prospero.vm 1024x1024 sign, pruned, 2 threads", f"{mp:.0f}", "1 / -", f"{rss_p:.0f}",
                  f"{inside} inside pixels (expected 132816){'' if inside == 132816 else ' **MISMATCH**'}; "
-                 f"index built in {build:.0f} ms, {jp['mean_tape_per_eval']:.1f} instructions per evaluation "
+                 f"{jp['prune']['cells']} tiles on intervals ({jp['prune'].get('decided', 0)} decided), "
+                 f"{build:.0f} ms of intervals per thread, {jp['mean_tape_per_eval']:.1f} instructions per evaluation "
                  f"(tape {jp['tape_size']}); target 5 ms"))
     rows.append(("prospero.vm, --no-prune", f"{mn:.0f}", "1 / -", f"{rss_n:.0f}",
                  f"pruned is {mn / mp:.2f}x faster; same bytes: {same}"))
