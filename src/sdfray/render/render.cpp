@@ -134,6 +134,7 @@ class PacketField {
   PacketField(const Tape& tape, const SpatialField* spatial, const JitKernel* kernel) : full_(tape), spatial_(spatial) {
     full_.use_kernel(kernel);
   }
+  void use_kernel(const JitKernel* kernel) { full_.use_kernel(kernel); }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
@@ -1063,14 +1064,17 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     }
   }
   // The whole tape as machine code, shared by the workers (the cells' tapes are interpreted).
+  // The first worker compiles it while the others start on tiles with the interpreter (the
+  // same floats, bit for bit), and each takes the compiled code up at its next tile.
   std::unique_ptr<JitKernel> kernel;
   std::string jit_missing;
   const double jit_work = static_cast<double>(s.width) * s.height * s.samples;
   // With a spatial index the whole tape serves only points outside its region: not compiled
   // unless asked for.
-  if (opts.jit == RenderOptions::Jit::On ||
-      (opts.jit == RenderOptions::Jit::Auto && jit_built() && !spatial && jit_work >= kJitFrom))
-    kernel = JitKernel::compile(tape, &jit_missing);
+  const bool compiling = opts.jit == RenderOptions::Jit::On ||
+                         (opts.jit == RenderOptions::Jit::Auto && jit_built() && !spatial && jit_work >= kJitFrom);
+  if (compiling)
+    ;
   else if (opts.jit == RenderOptions::Jit::Off)
     jit_missing = "--no-jit";
   else if (!jit_built())
@@ -1079,10 +1083,17 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     jit_missing = spatial ? "the spatial index's cell tapes are interpreted; --jit compiles the whole tape"
                           : "the render is too small to pay for compiling; --jit compiles";
   for (int i = 0; i < threads; ++i)
-    workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), kernel.get()));
+    workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), nullptr));
+  std::atomic<const JitKernel*> compiled{nullptr};
   auto work = [&](int id) {
     Worker& w = *workers[id];
+    if (id == 0 && compiling) {
+      kernel = JitKernel::compile(tape, &jit_missing);
+      compiled.store(kernel.get(), std::memory_order_release);
+    }
+    const JitKernel* mine = nullptr;
     for (int t; (t = next.fetch_add(1)) < tiles;) {
+      if (compiling && !mine && (mine = compiled.load(std::memory_order_acquire))) w.batch.use_kernel(mine);
       w.tile(t % tiles_x, t / tiles_x, result.image, aov);
       int d = done.fetch_add(1) + 1;
       if (id == 0 && opts.progress) opts.progress(static_cast<double>(d) / tiles);
