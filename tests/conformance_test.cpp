@@ -543,9 +543,15 @@ void check_simplified_scenes(bool ceilings, size_t* kept) {
         i = {c - half, c + half, false};
       }
       iv.eval(bx[0], bx[1], bx[2]);
-      if (ceilings) iv.drop_irrelevant();
+      Tape fused;
+      if (ceilings) iv.specialise(&fused);  // drop_irrelevant(), then the one-pass simplifier
       SimplifyStats st;
       simplifier.run(t, iv.choices().data(), &small, &st);
+      if (ceilings) {
+        // The one-pass simplification is the simplifier's tape, instruction for instruction.
+        ASSERT_EQ(fused.to_text(), small.to_text());
+        ASSERT_EQ(fused.dim, small.dim);
+      }
       ++trials;
       EXPECT_EQ(st.before, t.size());
       EXPECT_EQ(st.after, small.size());

@@ -510,10 +510,29 @@ void IntervalEvaluator::drop_irrelevant() {
   // material); -inf: not used by anything live.
   ceiling_.assign(n, -kInf);
   ceiling_[n - 1] = kInf;
+  // live_[i]: the simplified tape needs instruction i (the output, every argument of a kept
+  // instruction, the chosen argument of a decided choice); a node's choice is final once it
+  // has been visited, so its arguments are marked then.
+  live_.assign(n, 0);
+  live_[n - 1] = 1;
   auto raise = [&](uint32_t arg, float c) { ceiling_[arg] = std::max(ceiling_[arg], c); };
-  for (size_t i = n; i-- > 0;) {
+  auto mark = [&](const Instr& in, uint8_t ch) {
+    const bool select = in.op == Op::Select;
+    const bool choice = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
+    if (choice && ch == kFirst) {
+      live_[select ? in.b : in.a] = 1;
+    } else if (choice && ch == kSecond) {
+      live_[select ? in.c : in.b] = 1;
+    } else {
+      const int arity = op_arity(in.op);
+      if (arity >= 1) live_[in.a] = 1;
+      if (arity >= 2) live_[in.b] = 1;
+      if (arity >= 3) live_[in.c] = 1;
+    }
+  };
+  // Decides node i's choice further from its ceiling and passes ceilings to its arguments.
+  auto decide = [&](size_t i) {
     const float C = ceiling_[i];
-    if (C == -kInf) continue;
     const Instr& in = code[i];
     uint8_t& ch = choices_[i];
     switch (in.op) {
@@ -570,13 +589,53 @@ void IntervalEvaluator::drop_irrelevant() {
         if (ch != kFirst) raise(in.c, C);
         break;
       default: {
-        const int arity = op_info(in.op).arity;
+        const int arity = op_arity(in.op);
         if (arity >= 1) raise(in.a, kInf);
         if (arity >= 2) raise(in.b, kInf);
         if (arity >= 3) raise(in.c, kInf);
         break;
       }
     }
+  };
+  for (size_t i = n; i-- > 0;) {
+    if (!live_[i]) continue;
+    // A needed node whose value never matters (ceiling -inf) has nothing more to decide.
+    if (ceiling_[i] != -kInf) decide(i);
+    mark(code[i], choices_[i]);
+  }
+}
+
+void IntervalEvaluator::specialise(Tape* out) {
+  drop_irrelevant();
+  const auto& code = tape_->code;
+  const size_t n = code.size();
+  out->dim = tape_->dim;
+  out->code.clear();
+  if (n == 0 || slots_.size() != n) return;
+  // One pass forward: a decided choice stands for its chosen argument, every other needed
+  // instruction is emitted with its arguments renumbered (they are needed too, and earlier).
+  alias_.resize(n);
+  out->code.reserve(n);
+  uint32_t count = 0;
+  for (uint32_t i = 0; i < n; ++i) {
+    if (!live_[i]) continue;
+    const Instr& in = code[i];
+    const uint8_t ch = choices_[i];
+    if (ch != kBoth) {
+      const bool select = in.op == Op::Select;
+      if (select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin) {
+        const uint32_t arg = ch == kFirst ? (select ? in.b : in.a) : (select ? in.c : in.b);
+        alias_[i] = alias_[arg];
+        continue;
+      }
+    }
+    Instr e = in;
+    const int arity = op_arity(in.op);
+    e.a = arity >= 1 ? alias_[in.a] : 0;
+    e.b = arity >= 2 ? alias_[in.b] : 0;
+    e.c = arity >= 3 ? alias_[in.c] : 0;
+    out->code.push_back(e);
+    alias_[i] = count++;
   }
 }
 

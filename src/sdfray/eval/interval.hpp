@@ -59,12 +59,18 @@ class IntervalEvaluator {
   // of the box. This is what shortens long chains of unions, where the interval of a prefix
   // overlaps everything but only its part near the box can win.
   void drop_irrelevant();
+  // drop_irrelevant(), then the tape simplified over the choices into *out (not the tape
+  // evaluated): the same tape as Simplifier::run gives over choices(), in one forward pass,
+  // the backward pass's needed instructions serving as its liveness.
+  void specialise(Tape* out);
 
  private:
   const Tape* tape_;
   std::vector<Interval> slots_;
   std::vector<uint8_t> choices_;
   std::vector<float> ceiling_;
+  std::vector<uint8_t> live_;
+  std::vector<uint32_t> alias_;  // specialise(): each needed value's index in the output
 };
 
 // The choice a min/max/smooth-min/select instruction makes over argument enclosures a, b, c

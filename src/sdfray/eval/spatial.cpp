@@ -126,7 +126,6 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     IntervalEvaluator& iv = b.interval;
     iv.retarget(parent);
     const Interval r = iv.eval(box[0], box[1], box[2]);
-    iv.drop_irrelevant();
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
@@ -134,7 +133,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // next level's).
     if (scratch.size() <= static_cast<size_t>(depth)) scratch.resize(depth + 1);
     Tape& mine = scratch[depth];
-    b.simplifier.run(parent, iv.choices().data(), &mine);
+    iv.specialise(&mine);  // the choices, the ceilings, and the simplified tape
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();

@@ -75,6 +75,19 @@ constexpr int kOpCount = 0
     ;
 
 const OpInfo& op_info(Op op);
+// op_info(op).arity, inline (for the inner loops of the evaluators and the simplifier).
+inline int op_arity(Op op) {
+  static constexpr auto table = [] {
+    struct T {
+      uint8_t arity[256] = {};
+    } t;
+#define SDFRAY_X(name, num, ar, text, rule) t.arity[num] = ar;
+    SDFRAY_OPCODES(SDFRAY_X)
+#undef SDFRAY_X
+    return t;
+  }();
+  return table.arity[static_cast<uint8_t>(op)];
+}
 std::optional<Op> op_from_text(std::string_view text);
 inline bool is_commutative(Op op) {
   return op == Op::Add || op == Op::Mul || op == Op::Min || op == Op::Max || op == Op::Equal;

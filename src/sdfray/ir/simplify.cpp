@@ -3,17 +3,7 @@
 namespace sdfray {
 
 namespace {
-// Arity by opcode number, for the inner loops (op_info is out of line).
-struct ArityTable {
-  uint8_t arity[256] = {};
-  constexpr ArityTable() {
-#define SDFRAY_X(name, num, ar, text, rule) arity[num] = ar;
-    SDFRAY_OPCODES(SDFRAY_X)
-#undef SDFRAY_X
-  }
-};
-constexpr ArityTable kArity;
-int arity_of(Op op) { return kArity.arity[static_cast<uint8_t>(op)]; }
+int arity_of(Op op) { return op_arity(op); }
 
 // The argument a decided choice instruction stands for, or `self` when it is undecided.
 uint32_t chosen(const Instr& in, uint8_t choice, uint32_t self) {

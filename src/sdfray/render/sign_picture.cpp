@@ -5,6 +5,7 @@
 #include <barrier>
 #include <chrono>
 #include <cstring>
+#include <deque>
 #include <thread>
 
 #include "sdfray/eval/batch.hpp"
@@ -20,12 +21,18 @@ struct Tile {
   uint32_t parent;  // the parent's index in the previous level (its tape)
 };
 
+// Tiles of this side or smaller are refined depth first by the thread that takes them: each
+// child is then specialised from a parent tape still in the cache (level by level, the
+// parents' tapes of a whole level come back from memory: prospero.vm's intervals took 17.5
+// ms per thread level by level, 12.4 so).
+constexpr int kDepthFirst = 128;
+
 // One thread's workspace and counts.
 struct TileWorker {
   explicit TileWorker(const Tape& full) : interval(full) {}
   IntervalEvaluator interval;
-  Simplifier simplifier;
   TapeRunner runner;
+  std::deque<Tape> scratch;  // per depth below kDepthFirst (a deque: growing it moves no tape)
   SignPictureStats stats;
   double seconds = 0;
 };
@@ -35,6 +42,83 @@ void fill(Image8* image, int x0, int y0, int x1, int y1, uint8_t v) {
     std::memset(&image->rgb[(static_cast<size_t>(y) * image->width + x0) * 3], v, static_cast<size_t>(x1 - x0) * 3);
 }
 
+struct Picture {
+  const std::vector<float>& xs;
+  const std::vector<float>& ys;
+  Image8* image;
+  int leaf;
+};
+
+// The tile of side `size` at (x0, y0) with its parent's tape: filled if its interval decides
+// the sign; else its tape is specialised into `mine`. Returns whether it must go on (its
+// children, or its pixels at leaf size).
+bool specialise(TileWorker& w, const Picture& pic, const Tape& parent, int x0, int y0, int size, Tape* mine) {
+  const int x1 = std::min(x0 + size, pic.image->width), y1 = std::min(y0 + size, pic.image->height);
+  const auto t0 = std::chrono::steady_clock::now();
+  // The tile's pixel centres span [xs[x0], xs[x1 - 1]] x [ys[y1 - 1], ys[y0]]: the box holds
+  // every point the tile samples, and nothing needs padding.
+  const float xa = pic.xs[x0], xb = pic.xs[x1 - 1], ya = pic.ys[y1 - 1], yb = pic.ys[y0];
+  w.interval.retarget(parent);
+  const Interval r = w.interval.eval({std::min(xa, xb), std::max(xa, xb), false},
+                                     {std::min(ya, yb), std::max(ya, yb), false}, {0.f, 0.f, false});
+  ++w.stats.tiles;
+  // Black where f < 0; white where f >= 0 or NaN.
+  const bool black = !r.maybe_nan && r.hi < 0.f, white = r.lo >= 0.f;
+  if (black || white) {
+    fill(pic.image, x0, y0, x1, y1, black ? 0 : 255);
+    ++w.stats.decided;
+  } else {
+    w.interval.specialise(mine);
+  }
+  w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return !(black || white);
+}
+
+// A leaf's pixels, kLanes at a time, with the tile's tape.
+void evaluate_pixels(TileWorker& w, const Picture& pic, const Tape& t, int x0, int y0, int size) {
+  const int width = pic.image->width;
+  const int x1 = std::min(x0 + size, width), y1 = std::min(y0 + size, pic.image->height);
+  constexpr int L = BatchEvaluator::kLanes;
+  alignas(64) float px[L], py[L], pz[L] = {}, f[L];
+  int at[L];
+  int n = 0;
+  ++w.stats.leaves;
+  w.stats.leaf_tape_total += t.code.size();
+  auto flush = [&] {
+    w.runner.eval(t, px, py, pz, n, f);
+    w.stats.pixels += static_cast<uint64_t>(n);
+    const uint64_t groups = static_cast<uint64_t>((n + 15) / 16);
+    w.stats.groups += groups;
+    w.stats.instructions += groups * t.code.size();
+    for (int k = 0; k < n; ++k) {
+      const uint8_t v = f[k] < 0.f ? 0 : 255;
+      uint8_t* p = &pic.image->rgb[static_cast<size_t>(at[k]) * 3];
+      p[0] = p[1] = p[2] = v;
+    }
+    n = 0;
+  };
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      px[n] = pic.xs[x], py[n] = pic.ys[y];
+      at[n] = y * width + x;
+      if (++n == L) flush();
+    }
+  if (n) flush();
+}
+
+// Everything below a tile whose tape is `t`, depth first.
+void descend(TileWorker& w, const Picture& pic, const Tape& t, int x0, int y0, int size, size_t depth) {
+  if (size <= pic.leaf) return evaluate_pixels(w, pic, t, x0, y0, size);
+  const int half = size / 2;
+  if (w.scratch.size() <= depth) w.scratch.resize(depth + 1);
+  Tape& mine = w.scratch[depth];
+  for (int q = 0; q < 4; ++q) {
+    const int cx = x0 + (q & 1) * half, cy = y0 + (q >> 1) * half;
+    if (cx >= pic.image->width || cy >= pic.image->height) continue;
+    if (specialise(w, pic, t, cx, cy, half, &mine)) descend(w, pic, mine, cx, cy, half, depth + 1);
+  }
+}
+
 }  // namespace
 
 void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const std::vector<float>& ys, int threads,
@@ -42,10 +126,14 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   const int width = image->width, height = image->height;
   *stats = SignPictureStats{};
   if (width <= 0 || height <= 0) return;
-  int size = std::max(leaf, 1);
+  leaf = std::max(leaf, 1);
+  int size = leaf;
   while (size < width || size < height) size *= 2;
   threads = std::max(1, threads);
+  const Picture pic{xs, ys, image, leaf};
 
+  // Coarse tiles level by level (each level's tiles shared among the threads, their tapes
+  // kept for their children), then each tile of kDepthFirst or less depth first.
   std::vector<Tile> level{{0, 0, 0}}, next;
   std::vector<Tape> tapes[2];  // this level's tile tapes, and the previous level's
   std::vector<uint8_t> split;
@@ -58,63 +146,11 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   auto process = [&](TileWorker& w, size_t index) {
     const Tile& tile = level[index];
     const Tape& parent = first ? tape : tapes[cur ^ 1][tile.parent];
-    const int x1 = std::min(tile.x0 + size, width), y1 = std::min(tile.y0 + size, height);
-    const auto t0 = std::chrono::steady_clock::now();
-    // The tile's pixel centres span [xs[x0], xs[x1 - 1]] x [ys[y1 - 1], ys[y0]]: the box holds
-    // every point the tile samples, and nothing needs padding.
-    const float xa = xs[tile.x0], xb = xs[x1 - 1], ya = ys[y1 - 1], yb = ys[tile.y0];
-    w.interval.retarget(parent);
-    const Interval r = w.interval.eval({std::min(xa, xb), std::max(xa, xb), false},
-                                       {std::min(ya, yb), std::max(ya, yb), false}, {0.f, 0.f, false});
-    ++w.stats.tiles;
-    // Black where f < 0; white where f >= 0 or NaN.
-    if (!r.maybe_nan && r.hi < 0.f) {
-      fill(image, tile.x0, tile.y0, x1, y1, 0);
-      ++w.stats.decided;
-      w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      return;
-    }
-    if (r.lo >= 0.f) {
-      fill(image, tile.x0, tile.y0, x1, y1, 255);
-      ++w.stats.decided;
-      w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      return;
-    }
-    w.interval.drop_irrelevant();
     Tape& mine = tapes[cur][index];
-    w.simplifier.run(parent, w.interval.choices().data(), &mine);
-    w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (size > leaf) {
-      split[index] = 1;
-      return;
-    }
-    // A leaf: its pixels, kLanes at a time, with the tile's tape.
-    constexpr int L = BatchEvaluator::kLanes;
-    alignas(64) float px[L], py[L], pz[L] = {}, f[L];
-    int at[L];
-    int n = 0;
-    ++w.stats.leaves;
-    w.stats.leaf_tape_total += mine.code.size();
-    auto flush = [&] {
-      w.runner.eval(mine, px, py, pz, n, f);
-      w.stats.pixels += static_cast<uint64_t>(n);
-      const uint64_t groups = static_cast<uint64_t>((n + 15) / 16);
-      w.stats.groups += groups;
-      w.stats.instructions += groups * mine.code.size();
-      for (int k = 0; k < n; ++k) {
-        const uint8_t v = f[k] < 0.f ? 0 : 255;
-        uint8_t* p = &image->rgb[static_cast<size_t>(at[k]) * 3];
-        p[0] = p[1] = p[2] = v;
-      }
-      n = 0;
-    };
-    for (int y = tile.y0; y < y1; ++y)
-      for (int x = tile.x0; x < x1; ++x) {
-        px[n] = xs[x], py[n] = ys[y];
-        at[n] = y * width + x;
-        if (++n == L) flush();
-      }
-    if (n) flush();
+    if (!specialise(w, pic, parent, tile.x0, tile.y0, size, &mine)) return;
+    if (size <= leaf) evaluate_pixels(w, pic, mine, tile.x0, tile.y0, size);
+    else if (size <= kDepthFirst) descend(w, pic, mine, tile.x0, tile.y0, size, 0);
+    else split[index] = 1;
   };
 
   // Between levels (one thread, the others waiting): the split tiles' quarters become the
@@ -156,6 +192,9 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   for (int i = 1; i < threads; ++i) pool.emplace_back(run, i);
   run(0);
   for (std::thread& t : pool) t.join();
+  int depth = 0;
+  for (int s = leaf; s < std::max(width, height); s *= 2) ++depth;
+  stats->levels = depth + 1;
   for (const auto& w : workers) {
     stats->tiles += w->stats.tiles;
     stats->decided += w->stats.decided;
