@@ -135,9 +135,10 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   }
   EXPECT_LE(reason_changed, 3);
   EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
-  // Fewer instructions per evaluation than the whole tape.
+  // Far fewer instructions per evaluation than the whole tape (rays leaving the shape's box
+  // end there, instead of evaluating the whole tape outside the index).
   const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;
-  EXPECT_LT(per_eval, 0.5 * compile(s).code.size());
+  EXPECT_LT(per_eval, 0.05 * compile(s).code.size());
   // Auto leaves 3D fields whole.
   RenderOptions automatic;
   EXPECT_FALSE(render(s, automatic).stats.pruned);

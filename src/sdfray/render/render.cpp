@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <thread>
 #include <type_traits>
 
@@ -135,6 +136,10 @@ class PacketField {
     full_.use_kernel(kernel);
   }
   void use_kernel(const JitKernel* kernel) { full_.use_kernel(kernel); }
+  // A box around the shape (its bounds, padded) or null: rays outside it that do not meet it
+  // meet nothing.
+  void set_cull(const Bounds* box) { cull_ = box; }
+  const Bounds* cull() const { return cull_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
@@ -201,8 +206,29 @@ class PacketField {
 
   BatchEvaluator full_;
   const SpatialField* spatial_;
+  const Bounds* cull_ = nullptr;
   TapeRunner runner_;
 };
+
+// Whether the ray from p along d stays outside the box: p outside it, and the ray does not
+// meet it ahead (slabs, with the box's faces counted in).
+bool misses_box(const Bounds& b, vec3 p, vec3 d) {
+  if (p.x >= b.lo.x && p.x <= b.hi.x && p.y >= b.lo.y && p.y <= b.hi.y && p.z >= b.lo.z && p.z <= b.hi.z)
+    return false;
+  float t0 = 0.f, t1 = std::numeric_limits<float>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (d[a] == 0.f) {
+      if (p[a] < b.lo[a] || p[a] > b.hi[a]) return true;
+      continue;
+    }
+    float ta = (b.lo[a] - p[a]) / d[a], tb = (b.hi[a] - p[a]) / d[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (!(t0 <= t1)) return true;
+  }
+  return false;
+}
 
 // The packet marchers: the same steps as march(), for up to kLanes rays at once.
 //
@@ -348,9 +374,19 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
+    const Bounds* cull = be.cull();
     for (int k = 0; k < count; ++k) {
       int i = live[k];
       vec3 p = o[i] + d[i] * t[i];
+      if (cull && misses_box(*cull, p, d[i])) {
+        // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
+        // evaluated out here, where no cell serves the point).
+        MarchResult& r = out[i];
+        r.t = tmax[i];
+        r.reason = Termination::MaxDistance;
+        if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();
+        continue;
+      }
       const float exit = sp->empty_exit(p, d[i]);
       if (exit >= 0.f) {
         MarchResult& r = out[i];
@@ -975,6 +1011,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::vector<std::unique_ptr<Worker>> workers;
   // The spatial index of pruned tapes.
   std::unique_ptr<SpatialField> spatial;
+  std::optional<Bounds> cull;  // with a spatial index: the shape's padded box (march_packet)
   const bool prune = opts.prune == RenderOptions::Prune::On ||
                      (opts.prune == RenderOptions::Prune::Auto && scene.dim == 2 && tape.code.size() >= kPruneFrom);
   // Sign pictures (one sample, no AOVs) prune per screen tile instead (render/sign_picture.hpp).
@@ -1053,7 +1090,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         const float outer_cell =
             std::max({extent.x, extent.y, extent.z}) / static_cast<float>(1u << (so.top + so.outer_block));
         const vec3 pad = max((sb.hi - sb.lo) * 0.2f, vec3(2.f * outer_cell)) + vec3(1e-3f);
-        Bounds inner = Bounds::box(sb.lo - pad, sb.hi + pad).intersect(region);
+        cull = Bounds::box(sb.lo - pad, sb.hi + pad);
+        Bounds inner = cull->intersect(region);
         if (inner.lo.x < inner.hi.x && inner.lo.y < inner.hi.y && inner.lo.z < inner.hi.z) {
           outer = region.hull(inner);
           region = inner;
@@ -1084,6 +1122,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
                           : "the render is too small to pay for compiling; --jit compiles";
   for (int i = 0; i < threads; ++i)
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), nullptr));
+  if (spatial && cull)
+    for (auto& w : workers) w->batch.set_cull(&*cull);
   std::atomic<const JitKernel*> compiled{nullptr};
   auto work = [&](int id) {
     Worker& w = *workers[id];
