@@ -57,12 +57,14 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   tapes_.push_back(full);
   b.index.emplace(key_of(full), 0u);
   leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
-  // The inner grid may spend three quarters of the budgets, the outer one what is left.
-  build_grid(b, inner_, region, options.top, options.block, options, outer ? 0.75 : 1.0);
+  // The outer grid first, with a quarter of the budgets, not refined where the inner grid
+  // serves the points; then the inner grid with what is left (built first, the inner grid
+  // could leave the outer one nothing, and every ray's first steps the whole tape).
   if (outer) {
     has_outer_ = true;
-    build_grid(b, outer_, *outer, options.top, options.outer_block, options, 1.0);
+    build_grid(b, outer_, *outer, options.top, options.outer_block, options, 0.25, &region);
   }
+  build_grid(b, inner_, region, options.top, options.block, options, 1.0, nullptr);
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
@@ -71,7 +73,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
 }
 
 void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block,
-                              const SpatialOptions& options, double share) {
+                              const SpatialOptions& options, double share, const Bounds* served) {
   const int depth_max = top + block;
   g.fine_f = static_cast<float>(1u << depth_max);
   g.top_n = 1u << top;
@@ -123,6 +125,14 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       const float pad = 1e-3f * cell[a] + 4e-6f * std::max(std::fabs(lo), std::fabs(hi));
       box[a] = {lo - pad, hi + pad, false};
     }
+    // A cell wholly inside the region another grid serves is never looked up here.
+    if (served && box[0].lo >= served->lo.x && box[0].hi <= served->hi.x && box[1].lo >= served->lo.y &&
+        box[1].hi <= served->hi.y && (dim_ == 2 || (box[2].lo >= served->lo.z && box[2].hi <= served->hi.z))) {
+      cells[cell_index].value = static_cast<uint32_t>(leaves_.size());
+      leaves_.push_back(Leaf{});
+      ++stats_.leaves;
+      return;
+    }
     IntervalEvaluator& iv = b.interval;
     iv.retarget(parent);
     const Interval r = iv.eval(box[0], box[1], box[2]);
@@ -171,6 +181,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       Leaf leaf;
       leaf.tape = id;
       leaf.empty = empty;
+      if (!r.maybe_nan) leaf.lower = r.lo;
       for (int a = 0; a < dim_; ++a) {
         leaf.lo[a] = region.lo[a] + static_cast<float>(i[a]) * cell[a];
         leaf.hi[a] = region.lo[a] + static_cast<float>(i[a] + span) * cell[a];

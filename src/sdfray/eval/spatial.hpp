@@ -89,6 +89,9 @@ class SpatialField {
     return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * l.extent);
   }
   bool has_empty_cells() const { return stats_.empty > 0; }
+  // A lower bound of the field at p: its cell's interval (-inf outside the region, or where
+  // the field may be NaN).
+  float lower_bound(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].lower; }
   const Tape& tape(uint32_t id) const { return tapes_[id]; }
   size_t tape_count() const { return tapes_.size(); }
   const SpatialStats& stats() const { return stats_; }
@@ -106,6 +109,7 @@ class SpatialField {
   struct Leaf {
     uint32_t tape = 0;
     bool empty = false;
+    float lower = -std::numeric_limits<float>::infinity();  // the field's lower bound in the cell
     vec3 lo{0, 0, 0}, hi{0, 0, 0};  // the cell (unpadded)
     float extent = 0.f;             // its smallest side
   };
@@ -143,9 +147,10 @@ class SpatialField {
     return e == kOutside ? 0u : e;
   }
   struct Builder;
-  // `share`: the part of what is left of the budgets this grid may spend.
+  // `share`: the part of what is left of the budgets this grid may spend. `served`: a region
+  // another grid serves (its cells here are not built), or null.
   void build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block, const SpatialOptions& options,
-                  double share);
+                  double share, const Bounds* served);
 
   int dim_;
   float skip_nudge_;

@@ -788,14 +788,22 @@ struct Worker {
     alignas(64) float x[L], y[L], z[L], f[L];
     float sum[L] = {};
     float weight = 1.f;
+    // With a spatial index, a sample whose cell bounds the field at or above h adds exactly
+    // nothing (h - f <= 0) and is not evaluated: the samples far from the surface often land
+    // in large empty cells, whose tape can be the whole tape.
+    const SpatialField* sp = batch.spatial();
+    int lane[L];
     for (int j = 1; j <= 5; ++j) {
       const float h = 0.03f * static_cast<float>(j * j);
+      int m = 0;
       for (int k = 0; k < nh; ++k) {
         vec3 q = p[hits[k]] + nrm[hits[k]] * h;
-        x[k] = q.x, y[k] = q.y, z[k] = q.z;
+        if (sp && sp->lower_bound(q.x, q.y, q.z) >= h) continue;
+        x[m] = q.x, y[m] = q.y, z[m] = q.z;
+        lane[m++] = k;
       }
-      batch.eval(x, y, z, nh, f);
-      for (int k = 0; k < nh; ++k) sum[k] += weight * std::max(h - f[k], 0.f);
+      batch.eval(x, y, z, m, f);
+      for (int e = 0; e < m; ++e) sum[lane[e]] += weight * std::max(h - f[e], 0.f);
       weight *= 0.6f;
     }
     for (int k = 0; k < nh; ++k) occ[hits[k]] = std::clamp(1.f - s.ao * sum[k], 0.f, 1.f);
