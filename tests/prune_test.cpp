@@ -81,6 +81,23 @@ TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
     }
   }
   EXPECT_GT(short_tapes, 5000u);
+  // Built on three threads (the subtrees below depth 2 in parallel, merged in order): the
+  // same index, cell for cell and tape for tape.
+  SpatialOptions three = SpatialOptions::for_dim(3);
+  three.threads = 3;
+  SpatialField parallel(tape, region, 3, three);
+  ASSERT_EQ(parallel.tape_count(), field.tape_count());
+  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
+  EXPECT_EQ(parallel.stats().leaves, field.stats().leaves);
+  EXPECT_EQ(parallel.stats().empty, field.stats().empty);
+  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    ASSERT_EQ(parallel.tape_at(p.x, p.y, p.z), field.tape_at(p.x, p.y, p.z));
+    ASSERT_EQ(parallel.lower_bound(p.x, p.y, p.z), field.lower_bound(p.x, p.y, p.z));
+    const vec3 d = normalize(vec3{u(rng), u(rng), u(rng)});
+    ASSERT_EQ(parallel.empty_exit(p, d), field.empty_exit(p, d));
+  }
 }
 
 TEST(Prune, DecidedSignsAreRight) {

@@ -1,7 +1,10 @@
 #include "sdfray/eval/spatial.hpp"
 
 #include <chrono>
+#include <atomic>
 #include <deque>
+#include <memory>
+#include <thread>
 #include <string>
 #include <unordered_map>
 
@@ -31,6 +34,17 @@ std::string key_of(const Tape& t) {
   }
   return k;
 }
+
+// Subtrees from this depth are built on the threads (64 in 3D, 16 in 2D).
+constexpr int kTaskDepth = 2;
+// In a subtree's leaves: a tape id of the field's own tapes (not the subtree's).
+constexpr uint32_t kGlobalId = 1u << 31;
+// A subtree's first part of the stored instructions left: this many equal shares (most
+// subtrees need far less than theirs, the ones at the surface more). Then one more round for
+// the subtrees that ran out, with what the others left. On 10,000 random spheres one round
+// gave 521 instructions per evaluation (3.5 s), two 78 (3.5 s), three 76 (4.6 s).
+constexpr size_t kOvercommit = 4;
+constexpr int kRounds = 2;
 
 struct Cell {
   uint32_t child = 0;  // first of the 4 or 8 children; 0: a leaf
@@ -84,35 +98,77 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   g.scale = vec3{g.fine_f / size.x, g.fine_f / size.y, dim_ == 3 ? g.fine_f / size.z : 0.f};
   if (dim_ == 2) g.lo.z = 0.f;
 
-  auto intern = [&](const Tape& t) -> uint32_t {
-    std::string k = key_of(t);
-    auto it = b.index.find(k);
-    if (it != b.index.end()) return it->second;
-    b.stored += t.code.size();
-    tapes_.push_back(t);
-    uint32_t id = static_cast<uint32_t>(tapes_.size() - 1);
-    b.index.emplace(std::move(k), id);
-    return id;
-  };
-
   // The octree, depth first, so that only the leaves' tapes are kept. A cell covers finest
   // cells [i, i + 2^(depth_max - depth)) per axis; its box for the interval is widened by a
   // little more than the rounding of the lookup (which maps a point to a cell in float
   // arithmetic), so a point always lies in the box of the cell it is looked up in.
-  std::vector<Cell> cells(1);
-  std::deque<Tape> scratch;  // per depth; a deque, so that growing it moves no tape in use
+  //
+  // The top levels are built here, down to depth kTaskDepth; the subtrees below are built on
+  // the threads, each into cells, leaves and tapes of its own, and merged in order. What a
+  // subtree builds depends on its budgets alone, which are fixed before any runs, so the
+  // index is the same for any number of threads.
   const int fan = dim_ == 3 ? 8 : 4;
+  const int task_depth = std::min(kTaskDepth, depth_max);
+  // One builder: the top of the tree (writing the grid's cells, the field's leaves and tapes)
+  // or a subtree (its own; tape ids are local, 0 still the whole tape).
+  struct Ctx {
+    explicit Ctx(const Tape& full) : iv(full) {}
+    IntervalEvaluator iv;
+    std::deque<Tape> scratch;  // per depth; a deque, so that growing it moves no tape in use
+    std::vector<Cell>* cells = nullptr;
+    std::vector<Leaf>* leaves = nullptr;
+    std::vector<Tape>* tapes = nullptr;
+    std::unordered_map<std::string, uint32_t>* index = nullptr;
+    std::vector<Cell> own_cells;
+    std::vector<Leaf> own_leaves;
+    std::vector<Tape> own_tapes;
+    std::unordered_map<std::string, uint32_t> own_index;
+    size_t stored = 0, stored_limit = 0, leaf_total = 0, empty = 0;
+    bool starved = false;  // a split was refused for the budget of stored instructions
+    int depth = 0;
+    uint32_t intern(const Tape& t) {
+      std::string k = key_of(t);
+      auto it = index->find(k);
+      if (it != index->end()) return it->second;
+      stored += t.code.size();
+      tapes->push_back(t);
+      const uint32_t id = static_cast<uint32_t>(tapes->size() - 1);
+      index->emplace(std::move(k), id);
+      return id;
+    }
+  };
+  // A subtree left for the threads: its root cell (in the head's cells: the head is the top
+  // of the tree, built here) and what its build starts from.
+  struct Task {
+    uint32_t cell_index;
+    uint32_t i[3];
+    int depth, stale;
+    const Tape* parent;  // in task_parents (kept until the tasks are done)
+    uint32_t parent_id;  // the parent's id in the field's tapes, or UINT32_MAX
+    size_t cells;        // budget of cells
+  };
+  std::vector<Cell> cells(1);
+  std::vector<Task> tasks;
+  std::deque<Tape> task_parents;  // the tapes the tasks start from
+  Ctx head(b.full);
+  head.cells = &cells;
+  head.leaves = &leaves_;
+  head.tapes = &tapes_;
+  head.index = &b.index;
   // `parent_id`: the parent's tape id, interned on first need (UINT32_MAX until then).
   // `stale`: how many levels above this cell the tape last shrank.
   const size_t stored_left = options.max_instructions > b.stored ? options.max_instructions - b.stored : 0;
-  const size_t stored_limit = b.stored + static_cast<size_t>(static_cast<double>(stored_left) * share);
-  // `cell_limit`: this subtree's budget of cells, as a limit on cells.size(). A cell's
+  head.stored = b.stored;
+  head.stored_limit = b.stored + static_cast<size_t>(static_cast<double>(stored_left) * share);
+  // `cell_limit`: this subtree's budget of cells, as a limit on its cells' count. A cell's
   // children share what is left of it in turn (each takes its fair part of the rest, and
   // what it does not use goes to its siblings), so that running out leaves the space refined
-  // evenly rather than the first cells visited deeply. The budget of stored instructions is
-  // the grid's, first come first served (a subtree's own share would not hold its tapes).
-  auto build = [&](auto& self, uint32_t cell_index, const uint32_t* i, int depth, int stale, const Tape& parent,
-                   uint32_t* parent_id, size_t cell_limit) -> void {
+  // evenly rather than the first cells visited deeply; the subtrees left for the threads get
+  // equal parts. The budget of stored instructions is first come first served within the
+  // head and within each subtree (see below for the subtrees' parts).
+  auto build = [&](auto& self, Ctx& c, uint32_t cell_index, const uint32_t* i, int depth, int stale,
+                   const Tape& parent, uint32_t* parent_id, size_t cell_limit) -> void {
+    std::vector<Cell>& cs = *c.cells;
     const uint32_t span = 1u << (depth_max - depth);
     Interval box[3];
     for (int a = 0; a < 3; ++a) {
@@ -128,12 +184,11 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // A cell wholly inside the region another grid serves is never looked up here.
     if (served && box[0].lo >= served->lo.x && box[0].hi <= served->hi.x && box[1].lo >= served->lo.y &&
         box[1].hi <= served->hi.y && (dim_ == 2 || (box[2].lo >= served->lo.z && box[2].hi <= served->hi.z))) {
-      cells[cell_index].value = static_cast<uint32_t>(leaves_.size());
-      leaves_.push_back(Leaf{});
-      ++stats_.leaves;
+      cs[cell_index].value = static_cast<uint32_t>(c.leaves->size());
+      c.leaves->push_back(Leaf{});
       return;
     }
-    IntervalEvaluator& iv = b.interval;
+    IntervalEvaluator& iv = c.iv;
     iv.retarget(parent);
     const Interval r = iv.eval(box[0], box[1], box[2]);
     uint32_t sign = 0;
@@ -141,13 +196,13 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
     // This level's scratch tape (its capacity reused from cell to cell; the children use the
     // next level's).
-    if (scratch.size() <= static_cast<size_t>(depth)) scratch.resize(depth + 1);
-    Tape& mine = scratch[depth];
+    if (c.scratch.size() <= static_cast<size_t>(depth)) c.scratch.resize(depth + 1);
+    Tape& mine = c.scratch[depth];
     iv.specialise(&mine);  // the choices, the ceilings, and the simplified tape
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();
-    stats_.depth = std::max(stats_.depth, depth);
+    c.depth = std::max(c.depth, depth);
     // Split while it pays: the tape is still long and has choices left, and the cell may hold
     // the surface (its sign is undecided), or its tape got shorter here, or the cell is still
     // coarse. Cells whose sign is decided stop at once for 2D sign pictures.
@@ -164,8 +219,10 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     const bool inside = dim_ == 3 && sign == kNegative;
     const bool worth =
         !empty && !inside && (options.stop_at_sign ? sign == 0 : (shrinking || depth < options.min_depth));
-    const bool split = worth && depth < depth_max && b.stored < stored_limit && n > options.leaf_size &&
-                       has_choice(t) && cells.size() + fan <= cell_limit;
+    const bool wanted = worth && depth < depth_max && n > options.leaf_size && has_choice(t) &&
+                        cs.size() + fan <= cell_limit;
+    const bool split = wanted && c.stored < c.stored_limit;
+    c.starved = c.starved || (wanted && !split);
     if (!split) {
       uint32_t id;
       if (empty || inside) {
@@ -173,9 +230,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         // storing this one would spend the budget where it buys nothing.
         id = *parent_id != UINT32_MAX ? *parent_id : 0u;
       } else if (shrank) {
-        id = intern(mine);
+        id = c.intern(mine);
       } else {
-        if (*parent_id == UINT32_MAX) *parent_id = intern(parent);
+        if (*parent_id == UINT32_MAX) *parent_id = c.intern(parent);
         id = *parent_id;
       }
       Leaf leaf;
@@ -188,33 +245,126 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       }
       leaf.extent = std::min(leaf.hi.x - leaf.lo.x, leaf.hi.y - leaf.lo.y);
       if (dim_ == 3) leaf.extent = std::min(leaf.extent, leaf.hi.z - leaf.lo.z);
-      stats_.empty += empty;
-      cells[cell_index].value = static_cast<uint32_t>(leaves_.size()) | sign;
-      leaves_.push_back(leaf);
-      ++stats_.leaves;
-      b.leaf_total += n;
+      c.empty += empty;
+      cs[cell_index].value = static_cast<uint32_t>(c.leaves->size()) | sign;
+      c.leaves->push_back(leaf);
+      c.leaf_total += n;
       return;
     }
-    const uint32_t first = static_cast<uint32_t>(cells.size());
-    cells[cell_index].child = first;
-    cells.resize(cells.size() + fan);
+    const uint32_t first = static_cast<uint32_t>(cs.size());
+    cs[cell_index].child = first;
+    cs.resize(cs.size() + fan);
     // The children specialise this cell's tape (the parent's when it did not shrink).
     uint32_t unknown = UINT32_MAX;
     uint32_t* my_id = shrank ? &unknown : parent_id;
     const uint32_t half = span / 2;
-    for (int c = 0; c < fan; ++c) {
+    const Tape* child_parent = &t;
+    if (&c == &head && depth + 1 == task_depth) {
+      // The children are subtrees for the threads: they start from a copy of this tape.
+      task_parents.push_back(t);
+      child_parent = &task_parents.back();
+    }
+    for (int k = 0; k < fan; ++k) {
       uint32_t ci[3];
-      for (int a = 0; a < 3; ++a) ci[a] = i[a] + (a < dim_ ? ((static_cast<uint32_t>(c) >> a) & 1u) * half : 0u);
-      const size_t left = static_cast<size_t>(fan - c);
-      const size_t cells_left = cell_limit > cells.size() ? cell_limit - cells.size() : 0;
-      self(self, first + static_cast<uint32_t>(c), ci, depth + 1,
-           shrank_much || depth < options.min_depth ? 0 : stale + 1, t, my_id, cells.size() + cells_left / left);
+      for (int a = 0; a < 3; ++a) ci[a] = i[a] + (a < dim_ ? ((static_cast<uint32_t>(k) >> a) & 1u) * half : 0u);
+      const int child_stale = shrank_much || depth < options.min_depth ? 0 : stale + 1;
+      if (&c == &head && depth + 1 == task_depth) {
+        const size_t cells_left = cell_limit > cs.size() ? cell_limit - cs.size() : 0;
+        tasks.push_back(Task{first + static_cast<uint32_t>(k), {ci[0], ci[1], ci[2]}, depth + 1, child_stale,
+                             child_parent, *my_id, cells_left / static_cast<size_t>(fan) + 1});
+        continue;
+      }
+      const size_t left = static_cast<size_t>(fan - k);
+      const size_t cells_left = cell_limit > cs.size() ? cell_limit - cs.size() : 0;
+      self(self, c, first + static_cast<uint32_t>(k), ci, depth + 1, child_stale, *child_parent, my_id,
+           cs.size() + cells_left / left);
     }
   };
   const uint32_t origin[3] = {0, 0, 0};
   uint32_t full_id = 0;
   const size_t cells_left = options.max_cells > b.cells ? options.max_cells - b.cells : 0;
-  build(build, 0, origin, 0, 0, b.full, &full_id, static_cast<size_t>(static_cast<double>(cells_left) * share) + 1);
+  build(build, head, 0, origin, 0, 0, b.full, &full_id,
+        static_cast<size_t>(static_cast<double>(cells_left) * share) + 1);
+
+  // The subtrees, on the threads. Each first gets kOvercommit equal parts of the stored
+  // instructions the head left; then what the subtrees that did not run out left is shared
+  // among those that did, and these are built again (kRounds rounds in all): a fixed rule,
+  // so the same index for any number of threads.
+  std::vector<std::unique_ptr<Ctx>> done(tasks.size());
+  const size_t remaining = head.stored_limit > head.stored ? head.stored_limit - head.stored : 0;
+  std::vector<size_t> budget(tasks.size(), tasks.empty() ? 0 : std::min(remaining, kOvercommit * remaining / tasks.size()));
+  std::vector<size_t> todo(tasks.size());
+  for (size_t k = 0; k < tasks.size(); ++k) todo[k] = k;
+  const int nthreads = std::max(1, std::min<int>(options.threads, static_cast<int>(tasks.size())));
+  for (int round = 0; round < kRounds && !todo.empty(); ++round) {
+    std::atomic<size_t> next{0};
+    auto run = [&] {
+      for (size_t q; (q = next.fetch_add(1)) < todo.size();) {
+        const size_t k = todo[q];
+        const Task& tk = tasks[k];
+        auto c = std::make_unique<Ctx>(b.full);
+        c->cells = &c->own_cells;
+        c->leaves = &c->own_leaves;
+        c->tapes = &c->own_tapes;
+        c->index = &c->own_index;
+        c->own_tapes.emplace_back();  // local id 0: the whole tape
+        c->stored_limit = budget[k];
+        c->own_cells.resize(1);
+        // A parent tape the head already stored keeps its id, marked as the field's.
+        uint32_t pid = tk.parent_id == UINT32_MAX ? UINT32_MAX : tk.parent_id | kGlobalId;
+        build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells);
+        done[k] = std::move(c);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int k = 1; k < std::min<int>(nthreads, static_cast<int>(todo.size())); ++k) pool.emplace_back(run);
+    run();
+    for (std::thread& th : pool) th.join();
+    size_t used = 0;
+    std::vector<size_t> starved;
+    for (size_t k = 0; k < tasks.size(); ++k) {
+      if (done[k]->starved) starved.push_back(k);
+      else used += done[k]->stored;
+    }
+    const size_t spare = remaining > used ? remaining - used : 0;
+    todo.clear();
+    for (size_t k : starved) {
+      const size_t more = spare / starved.size();
+      if (more <= budget[k]) continue;  // no more to give than it had
+      budget[k] = more;
+      todo.push_back(k);
+    }
+  }
+  // Merged in order: local tapes interned again (equal ones across subtrees stored once),
+  // local leaves and cells renumbered.
+  stats_.depth = std::max(stats_.depth, head.depth);
+  stats_.empty += head.empty;
+  b.leaf_total += head.leaf_total;
+  b.stored = head.stored;
+  for (size_t k = 0; k < tasks.size(); ++k) {
+    Ctx& c = *done[k];
+    std::vector<uint32_t> tape_id(c.own_tapes.size(), 0u);
+    for (size_t t = 1; t < c.own_tapes.size(); ++t) tape_id[t] = head.intern(c.own_tapes[t]);
+    const uint32_t leaf_base = static_cast<uint32_t>(leaves_.size());
+    for (Leaf l : c.own_leaves) {
+      l.tape = (l.tape & kGlobalId) ? l.tape & ~kGlobalId : tape_id[l.tape];
+      leaves_.push_back(l);
+    }
+    // Local cell 0 is the task's root, cells[tasks[k].cell_index]; local j >= 1 goes to base + j.
+    const uint32_t base = static_cast<uint32_t>(cells.size()) - 1;
+    auto renumber = [&](Cell cl) {
+      if (cl.child != 0) cl.child += base;
+      else cl.value = ((cl.value & kLeafMask) + leaf_base) | (cl.value & ~kLeafMask);
+      return cl;
+    };
+    cells[tasks[k].cell_index] = renumber(c.own_cells[0]);
+    for (size_t j = 1; j < c.own_cells.size(); ++j) cells.push_back(renumber(c.own_cells[j]));
+    stats_.depth = std::max(stats_.depth, c.depth);
+    stats_.empty += c.empty;
+    b.leaf_total += c.leaf_total;
+  }
+  b.stored = head.stored;
+  stats_.leaves = leaves_.size() - 1;
 
   // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
   // (a cell at depth `from`).

@@ -31,6 +31,7 @@ struct SpatialOptions {
   int patience = 2;            // 3D: cells split while their tape shrank within this many levels
   size_t max_cells = 1 << 21;  // a budget of octree cells: past it, cells stop splitting
   size_t max_instructions = size_t(1) << 23;  // a budget of stored tape instructions
+  int threads = 1;  // threads building the subtrees (the index is the same for any number)
   // Cells whose sign is decided by their interval stop splitting (2D sign pictures need
   // nothing more there); 3D marching splits them too, as rays step through them.
   bool stop_at_sign = false;

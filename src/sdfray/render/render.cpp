@@ -1081,6 +1081,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
     {
       SpatialOptions so = SpatialOptions::for_dim(scene.dim);
+      so.threads = threads;
       if (scene.dim == 3) {
         // No ray can stop in a cell where f > epsilon everywhere; crossing one lands at most
         // a quarter of a step of epsilon beyond it (less than the distance to any surface).
