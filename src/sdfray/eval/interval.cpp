@@ -438,6 +438,13 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
       case Op::Neg:
         v[i] = {-v[in.a].hi, -v[in.a].lo, v[in.a].maybe_nan};
         break;
+      case Op::Sqrt: {
+        // Negative arguments give NaN; the rest is monotone and correctly rounded.
+        const Interval& xa = v[in.a];
+        if (xa.hi < 0.f) v[i] = Interval::everything();
+        else v[i] = {std::sqrt(std::max(xa.lo, 0.f)), std::sqrt(xa.hi), xa.maybe_nan || xa.lo < 0.f};
+        break;
+      }
       case Op::Min:
         v[i] = min_iv(v[in.a], v[in.b]);
         choice = interval_choice(Op::Min, v[in.a], v[in.b], v[in.b]);
