@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
 #include <string>
 
 #include "sdfray/eval/point.hpp"
@@ -548,6 +551,59 @@ TEST(UnitBooleans, SmoothDifference) {
   expect_at(s, {-0.5f, 0, 0}, -0.4375f);
   expect_at(s, {-2, 0, 0}, 1.f);
   expect_at(s, {0, 0, 0}, -smin(1.f, 0.5f, 1.f));
+}
+
+// A chain of smooth unions adding one sphere at a time (as molecule.json's atoms): its box is
+// the spheres' widened by k, not by k / 4 per union (89 unions would have widened it by 22 k),
+// and it holds every point where the field is <= 0; the field is never more than k under the
+// nearest sphere's.
+TEST(Bounds, SmoothUnionChainsWidenByTheirBlendOnce) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  constexpr float k = 0.04f, r = 0.05f;
+  std::string src = "sphere(0.05)";
+  std::vector<vec3> c{{0, 0, 0}};
+  vec3 at{0, 0, 0};
+  for (int i = 1; i < 90; ++i) {  // the language nests calls 100 deep at most
+    at = at + normalize(vec3{u(rng), u(rng), u(rng)}) * 0.03f;
+    c.push_back(at);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "smooth_union(%s, sphere(0.05).translate([%.6f, %.6f, %.6f]), 0.04)", "X", at.x,
+                  at.y, at.z);
+    std::string next = buf;
+    src = next.replace(next.find('X'), 1, src);
+  }
+  ShapePtr s = shape_of(src);
+  ASSERT_TRUE(s);
+  Bounds prims = Bounds::box(vec3(Bounds::kInf), vec3(-Bounds::kInf));
+  for (vec3 p : c) prims = prims.hull(Bounds::box(p - vec3(r), p + vec3(r)));
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LE(s->bounds.lo[a], prims.lo[a] - k + 1e-5f);
+    EXPECT_GE(s->bounds.lo[a], prims.lo[a] - k - 1e-4f);
+    EXPECT_GE(s->bounds.hi[a], prims.hi[a] + k - 1e-5f);
+    EXPECT_LE(s->bounds.hi[a], prims.hi[a] + k + 1e-4f);
+  }
+  Scene sc;
+  sc.shape = s;
+  const Tape t = compile(sc);
+  PointEvaluator pe(t);
+  const Bounds around = prims.expanded(0.2f);
+  int inside = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p{around.lo.x + (u(rng) + 1.f) * 0.5f * (around.hi.x - around.lo.x),
+                 around.lo.y + (u(rng) + 1.f) * 0.5f * (around.hi.y - around.lo.y),
+                 around.lo.z + (u(rng) + 1.f) * 0.5f * (around.hi.z - around.lo.z)};
+    const float f = pe.eval(p);
+    float nearest = 1e30f;
+    for (vec3 q : c) nearest = std::min(nearest, length(p - q) - r);
+    ASSERT_GE(f, nearest - k - 1e-5f) << p.x << " " << p.y << " " << p.z;
+    if (f <= 0.f) {
+      ++inside;
+      ASSERT_TRUE(p.x >= s->bounds.lo.x && p.x <= s->bounds.hi.x && p.y >= s->bounds.lo.y &&
+                  p.y <= s->bounds.hi.y && p.z >= s->bounds.lo.z && p.z <= s->bounds.hi.z);
+    }
+  }
+  EXPECT_GT(inside, 100);
 }
 
 }  // namespace

@@ -77,6 +77,32 @@ ShapePtr make_primitive(const PrimitiveDef* def, std::vector<float> params, Sour
 
 namespace {
 
+// Shape::blend of a node from its children's (see node_bounds' smooth union).
+float node_blend(NodeKind kind, const std::vector<ShapePtr>& ch, const std::vector<float>& a) {
+  if (ch.empty()) return 0.f;
+  float p = 0.f;
+  int blended = 0;
+  for (const ShapePtr& s : ch) {
+    if (s->blend < 0.f) return -1.f;
+    if (s->blend > 0.f) ++blended, p = std::max(p, s->blend);
+  }
+  switch (kind) {
+    case NodeKind::Union:        // min: no lower than its least child
+    case NodeKind::Translate:    // moved, not deformed
+    case NodeKind::Material:
+      return p;
+    case NodeKind::SmoothUnion: {
+      const float k = a[0];
+      if (!(k >= 0.f)) return -1.f;
+      if (blended == 0) return k * 0.25f;
+      if (blended == 1) return std::max(p, k);
+      return p + k * 0.25f;
+    }
+    default:
+      return -1.f;  // not followed through other nodes (their boxes are their own)
+  }
+}
+
 // The bounds of a node from its children's (conservative: may be larger than the shape).
 Bounds node_bounds(NodeKind kind, const std::vector<ShapePtr>& ch, const std::vector<float>& a, int dim) {
   auto flat = [&](Bounds b) {
@@ -93,9 +119,25 @@ Bounds node_bounds(NodeKind kind, const std::vector<ShapePtr>& ch, const std::ve
       return b;
     }
     case NodeKind::SmoothUnion: {
+      // One child already blended by P > 0, the others exact: the value lies at most
+      // max(P, k) under the least primitive's, so the children's boxes (the others widened by
+      // P too) are widened by what k adds to P. Otherwise each blend adds k / 4.
+      const float k = a[0];
+      int blended = 0;
+      float p = 0.f;
+      bool known = true;
+      for (const ShapePtr& s : ch) {
+        if (s->blend < 0.f) known = false;
+        if (s->blend > 0.f) ++blended, p = std::max(p, s->blend);
+      }
       Bounds b = c;
+      if (known && blended == 1 && k >= 0.f) {
+        b = Bounds::box(vec3(Bounds::kInf), vec3(-Bounds::kInf));
+        for (const ShapePtr& s : ch) b = b.hull(s->blend > 0.f ? s->bounds : s->bounds.expanded(p));
+        return flat(b.expanded(std::max(k - p, 0.f)));
+      }
       for (const ShapePtr& s : ch) b = b.hull(s->bounds);
-      return flat(b.expanded(a[0] * 0.25f));
+      return flat(b.expanded(k * 0.25f));
     }
     case NodeKind::Intersection:
     case NodeKind::SmoothIntersection: {
@@ -259,6 +301,7 @@ ShapePtr make_node(NodeKind kind, std::vector<ShapePtr> children, std::vector<fl
       break;
   }
   s->bounds = node_bounds(kind, children, s->params, s->dim);
+  s->blend = node_blend(kind, children, s->params);
   s->children = std::move(children);
   return s;
 }

@@ -88,6 +88,11 @@ struct Shape {
   float lipschitz = 1.f;
   bool exact = true;  // the node is an exact distance (as far as is known)
   Bounds bounds;      // where the shape can be (inside, or on its surface)
+  // How far the blends below this node can lower its value under the least of its
+  // primitives' (as a distance), so that its bounds are theirs widened by it; -1 unknown.
+  // Primitives 0. A chain of smooth unions adding one exact shape at a time lowers the value
+  // by at most its largest k, however long the chain (docs/design.md (h)).
+  float blend = 0.f;
   SourceLoc loc;
 };
 
