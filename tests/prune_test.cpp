@@ -156,9 +156,13 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   // end there, instead of evaluating the whole tape outside the index).
   const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;
   EXPECT_LT(per_eval, 0.05 * compile(s).code.size());
-  // Auto leaves 3D fields whole.
+  // Auto indexes 3D fields of 1,024 instructions or more, and leaves smaller ones whole.
   RenderOptions automatic;
-  EXPECT_FALSE(render(s, automatic).stats.pruned);
+  ASSERT_GE(compile(s).code.size(), 1024u);
+  EXPECT_TRUE(render(s, automatic).stats.pruned);
+  Scene small = test::must_load(sphere_scene(4, 32, 18));
+  ASSERT_LT(compile(small).code.size(), 1024u);
+  EXPECT_FALSE(render(small, automatic).stats.pruned);
 }
 
 TEST(Prune, ProsperoSignPictureIsTheUnprunedOne) {

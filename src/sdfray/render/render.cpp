@@ -599,6 +599,9 @@ constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
+// 3D fields are indexed by default from this size: on unions of spheres the index paid 4.6
+// times at 1,278 instructions (100 spheres) and nothing at 132 (10).
+constexpr size_t kPruneFrom3D = 1024;
 // Renders of fewer pixels x samples are interpreted (RenderOptions::Jit). Compiling costs
 // about 0.1 ms an instruction; running compiled saves about as much per instruction for every
 // 250,000 pixels (measured on the thesis scene and on unions of spheres).
@@ -1021,7 +1024,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   std::unique_ptr<SpatialField> spatial;
   std::optional<Bounds> cull;  // with a spatial index: the shape's padded box (march_packet)
   const bool prune = opts.prune == RenderOptions::Prune::On ||
-                     (opts.prune == RenderOptions::Prune::Auto && scene.dim == 2 && tape.code.size() >= kPruneFrom);
+                     (opts.prune == RenderOptions::Prune::Auto &&
+                      tape.code.size() >= (scene.dim == 2 ? kPruneFrom : kPruneFrom3D));
   // Sign pictures (one sample, no AOVs) prune per screen tile instead (render/sign_picture.hpp).
   if (prune && scene.dim == 2 && s.style == Style2D::Sign && s.samples == 1 && !aov) {
     std::vector<float> xs(static_cast<size_t>(s.width)), ys(static_cast<size_t>(s.height));

@@ -109,11 +109,11 @@ struct RenderOptions {
   int threads = 0;  // 0: all cores
   std::function<void(double)> progress;  // called with the done fraction, from one thread
   unsigned aovs = 0;  // aov_bit()s to record
-  // Evaluate with the tapes of a spatial index (eval/spatial.hpp): the same image, fewer
-  // instructions per evaluation. Auto: for 2D fields of at least 256 instructions (3D
-  // marching spends most evaluations far from the surface, where exact pruning keeps most of a
-  // large union, so the index does not pay there yet). On: also in 3D. Off: the whole tape
-  // everywhere (`--no-prune`).
+  // Evaluate with the tapes of a spatial index (eval/spatial.hpp), or per screen tile for
+  // sign pictures (render/sign_picture.hpp): fewer instructions per evaluation; the same
+  // bytes in 2D, within a fraction of a level in 3D (empty cells are crossed in one step).
+  // Auto: 2D fields of at least 256 instructions, 3D fields of at least 1,024. On: any
+  // field. Off: the whole tape everywhere (`--no-prune`).
   enum class Prune : uint8_t { Auto, On, Off };
   Prune prune = Prune::Auto;
   // Compile the whole tape to machine code (eval/jit.hpp) where the build has LLVM: the same
