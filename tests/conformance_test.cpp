@@ -643,6 +643,99 @@ TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
   EXPECT_LT(ceilings * 4, plain);
 }
 
+// IntervalBatch, the eight-box evaluator: for every box, the enclosure IntervalEvaluator gives
+// (bounds bit for bit, the NaN flag) and the tape its specialise() gives, instruction for
+// instruction: every opcode as op(x, y, z) and op(x, x, z) (the squares) on random boxes with
+// awkward ends, random composed tapes, and random scenes of min, max and smooth unions.
+std::string show_iv(const Interval& r) {
+  return "[" + show(r.lo) + ", " + show(r.hi) + "]" + (r.maybe_nan ? " nan" : "");
+}
+bool same_iv(const Interval& a, const Interval& b) {
+  return std::bit_cast<uint32_t>(a.lo) == std::bit_cast<uint32_t>(b.lo) &&
+         std::bit_cast<uint32_t>(a.hi) == std::bit_cast<uint32_t>(b.hi) && a.maybe_nan == b.maybe_nan;
+}
+// Returns the number of lanes compared (0 at the first difference).
+int check_batch(const Tape& t, const Interval (*box)[3], int n, const char* what) {
+  IntervalBatch batch(t);
+  Interval x[IntervalBatch::kLanes], y[IntervalBatch::kLanes], z[IntervalBatch::kLanes], out[IntervalBatch::kLanes];
+  for (int k = 0; k < n; ++k) x[k] = box[k][0], y[k] = box[k][1], z[k] = box[k][2];
+  batch.eval(x, y, z, n, out);
+  IntervalEvaluator one(t);
+  Tape mine, theirs[IntervalBatch::kLanes];
+  for (int k = 0; k < n; ++k) {
+    const Interval r = one.eval(x[k], y[k], z[k]);
+    EXPECT_TRUE(same_iv(r, out[k])) << what << " lane " << k << ": " << show_iv(out[k]) << " vs "
+                                    << show_iv(r) << "\n" << t.to_text();
+    if (!same_iv(r, out[k])) return 0;
+    one.specialise(&theirs[k]);
+    batch.specialise(k, &mine);
+    EXPECT_EQ(mine.to_text(), theirs[k].to_text()) << what << " lane " << k << "\n" << t.to_text();
+    if (mine.to_text() != theirs[k].to_text()) return 0;
+  }
+  // All the lanes in one pass, and every other lane alone.
+  Tape all[IntervalBatch::kLanes];
+  Tape* outs[IntervalBatch::kLanes] = {};
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int k = 0; k < n; ++k) outs[k] = pass == 0 || k % 2 == 0 ? &all[k] : nullptr;
+    batch.specialise_all(outs);
+    for (int k = 0; k < n; ++k) {
+      if (!outs[k]) continue;
+      EXPECT_EQ(all[k].to_text(), theirs[k].to_text()) << what << " all lanes, lane " << k << "\n" << t.to_text();
+      if (all[k].to_text() != theirs[k].to_text()) return 0;
+    }
+  }
+  return n;
+}
+
+TEST(Conformance, IntervalBatchIsTheEvaluatorPerBox) {
+  std::mt19937 rng(seed(31));
+  const std::vector<float> awk = awkward_values();
+  constexpr int L = IntervalBatch::kLanes;
+  Interval box[L][3];
+  int lanes = 0, expected = 0;
+  for (Op op : kAllOps) {
+    const OpCase oc = case_for(op);
+    for (int form = 0; form < 2; ++form) {
+      for (int trial = 0; trial < 300; ++trial) {
+        const float imm = op == Op::Const ? random_value(oc, awk, rng) : 3.f;
+        Tape t = single_op(op, imm);
+        if (form == 1) t.code.back().b = 0;
+        const int n = 1 + std::uniform_int_distribution<int>(0, L - 1)(rng);
+        for (int k = 0; k < n; ++k)
+          for (auto& b : box[k]) b = random_box(oc, awk, rng);
+        lanes += check_batch(t, box, n, op_info(op).text.data());
+        expected += n;
+      }
+    }
+  }
+  const OpCase wide{true, -4.f, 4.f};
+  for (int trial = 0; trial < 1500; ++trial) {
+    const Tape t = random_tape(rng, awk, 12);
+    for (int k = 0; k < L; ++k)
+      for (auto& b : box[k]) b = random_box(wide, awk, rng);
+    lanes += check_batch(t, box, L, "composed");
+    expected += L;
+  }
+  for (int scene = 0; scene < 150; ++scene) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    Sym f = gen.tree(5);
+    if (f.is_const()) continue;
+    const Tape t = b.finish(f.id, 3);
+    // A box and its eight octants, as the spatial index evaluates a cell's children.
+    const float half = gen.u(0.02f, 1.5f);
+    const vec3 c{gen.u(-2.5f, 2.5f), gen.u(-2.5f, 2.5f), gen.u(-2.5f, 2.5f)};
+    for (int k = 0; k < L; ++k)
+      for (int a = 0; a < 3; ++a) {
+        const float lo = c[a] - half + (((k >> a) & 1) ? half : 0.f);
+        box[k][a] = {lo, lo + half, false};
+      }
+    lanes += check_batch(t, box, L, "scene");
+    expected += L;
+  }
+  EXPECT_EQ(lanes, expected);
+}
+
 TEST(Conformance, SimplifyKeepsOutputAndMaterial) {
   // min(material 5 (x - 1), material 7 (x + 1)) over x in [2, 3]: the first side alone.
   TapeBuilder b;

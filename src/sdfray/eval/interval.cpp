@@ -1,7 +1,9 @@
 #include "sdfray/eval/interval.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 
 #include "sdfray/math/scalar.hpp"
 
@@ -643,6 +645,423 @@ void IntervalEvaluator::specialise(Tape* out) {
     e.c = arity >= 3 ? alias_[in.c] : 0;
     out->code.push_back(e);
     alias_[i] = count++;
+  }
+}
+
+// ---- IntervalBatch -------------------------------------------------------------------------
+// Each vectorised case below is the arithmetic of the scalar case (IntervalEvaluator::eval and
+// the helpers above), term for term and in the same order (the order of min and max decides
+// the sign of a zero), with every branch turned into a select. The lanes are GCC's vector
+// extension (which clang shares): one AVX register of 8 floats.
+
+namespace {
+
+typedef float v8f __attribute__((vector_size(32)));
+typedef int32_t v8i __attribute__((vector_size(32)));  // masks: 0 or -1 per lane
+static_assert(IntervalBatch::kLanes == 8);
+
+inline v8f load(const float* p) {
+  v8f v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline v8i load(const int32_t* p) {
+  v8i v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store(float* p, v8f v) { std::memcpy(p, &v, sizeof v); }
+inline void store(int32_t* p, v8i v) { std::memcpy(p, &v, sizeof v); }
+inline v8f splat(float f) { return v8f{} + f; }
+// m ? a : b, lane by lane.
+inline v8f pick(v8i m, v8f a, v8f b) {
+  return reinterpret_cast<v8f>((reinterpret_cast<v8i>(a) & m) | (reinterpret_cast<v8i>(b) & ~m));
+}
+inline v8i pick(v8i m, v8i a, v8i b) { return (a & m) | (b & ~m); }
+// std::min and std::max: (b < a ? b : a) and (a < b ? b : a).
+inline v8f vmin(v8f a, v8f b) { return pick(b < a, b, a); }
+inline v8f vmax(v8f a, v8f b) { return pick(a < b, b, a); }
+inline v8f vabs(v8f a) { return reinterpret_cast<v8f>(reinterpret_cast<v8i>(a) & 0x7fffffff); }
+inline v8f vsqrt(v8f a) {
+  alignas(32) float t[8];
+  store(t, a);
+  for (float& x : t) x = std::sqrt(x);
+  return load(t);
+}
+inline v8f vfma(v8f a, v8f b, v8f c) {
+  alignas(32) float x[8], y[8], z[8];
+  store(x, a), store(y, b), store(z, c);
+  for (int k = 0; k < 8; ++k) x[k] = std::fma(x[k], y[k], z[k]);
+  return load(x);
+}
+inline v8i isnan(v8f a) { return a != a; }
+
+}  // namespace
+
+void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z, int n, Interval* out) {
+  constexpr int L = kLanes;
+  const auto& code = tape_->code;
+  const size_t len = code.size();
+  n = std::max(0, std::min(n, L));
+  n_ = n;
+  if (lo_.size() < len * L) {
+    lo_.resize(len * L);
+    hi_.resize(len * L);
+    nan_.resize(len * L);
+    choices_.resize(len * L);
+  }
+  // Lanes past n repeat lane 0 (their values are computed and never read).
+  Interval bx[3][L];
+  for (int k = 0; k < L; ++k) {
+    const int j = k < n ? k : 0;
+    bx[0][k] = x[j], bx[1][k] = y[j], bx[2][k] = z[j];
+  }
+  float* lo = lo_.data();
+  float* hi = hi_.data();
+  int32_t* nn = nan_.data();
+  uint8_t* ch = choices_.data();
+  auto lane = [&](uint32_t i, int k) { return Interval{lo[i * L + k], hi[i * L + k], nn[i * L + k] != 0}; };
+  const v8f inf = splat(kInf), ninf = splat(-kInf), zero = splat(0.f);
+  const v8i all = v8i{} - 1;
+  for (size_t i = 0; i < len; ++i) {
+    const Instr& in = code[i];
+    float* ol = lo + i * L;
+    float* oh = hi + i * L;
+    int32_t* on = nn + i * L;
+    uint8_t* oc = ch + i * L;
+    std::memset(oc, kBoth, L);
+    const size_t ia = size_t(in.a) * L, ib = size_t(in.b) * L, ic = size_t(in.c) * L;
+    switch (in.op) {
+      case Op::Const: {
+        const Interval p = Interval::point(in.imm);
+        for (int k = 0; k < L; ++k) ol[k] = p.lo, oh[k] = p.hi, on[k] = p.maybe_nan ? -1 : 0;
+        break;
+      }
+      case Op::VarX:
+      case Op::VarY:
+      case Op::VarZ: {
+        const Interval* v = bx[in.op == Op::VarX ? 0 : in.op == Op::VarY ? 1 : 2];
+        for (int k = 0; k < L; ++k) ol[k] = v[k].lo, oh[k] = v[k].hi, on[k] = v[k].maybe_nan ? -1 : 0;
+        break;
+      }
+      case Op::Add:
+      case Op::Sub: {
+        const v8f al = load(lo + ia), ah = load(hi + ia), bl = load(lo + ib), bh = load(hi + ib);
+        const v8i an = load(nn + ia), bn = load(nn + ib);
+        v8f l, h;
+        v8i inf_nan;
+        if (in.op == Op::Add) {
+          l = al + bl, h = ah + bh;
+          inf_nan = ((al == ninf) & (bh == inf)) | ((ah == inf) & (bl == ninf));
+        } else {
+          l = al - bh, h = ah - bl;
+          inf_nan = ((ah == inf) & (bh == inf)) | ((al == ninf) & (bl == ninf));
+        }
+        const v8i ln = isnan(l), hn = isnan(h);
+        store(ol, pick(ln, ninf, l));
+        store(oh, pick(hn, inf, h));
+        store(on, an | bn | inf_nan | ln | hn);
+        break;
+      }
+      case Op::Neg:
+        store(ol, -load(hi + ia));
+        store(oh, -load(lo + ia));
+        store(on, load(nn + ia));
+        break;
+      case Op::Abs: {
+        const v8f al = load(lo + ia), ah = load(hi + ia);
+        const v8i pos = al >= zero, neg = ah <= zero;
+        store(ol, pick(pos, al, pick(neg, -ah, zero)));
+        store(oh, pick(pos, ah, pick(neg, -al, vmax(-al, ah))));
+        store(on, load(nn + ia));
+        break;
+      }
+      case Op::Sqrt: {
+        const v8f al = load(lo + ia), ah = load(hi + ia);
+        const v8i none = ah < zero;
+        store(ol, pick(none, ninf, vsqrt(vmax(al, zero))));
+        store(oh, pick(none, inf, vsqrt(vmax(ah, zero))));
+        store(on, pick(none, all, load(nn + ia) | (al < zero)));
+        break;
+      }
+      case Op::Min:
+      case Op::Max: {
+        const v8f al = load(lo + ia), ah = load(hi + ia), bl = load(lo + ib), bh = load(hi + ib);
+        const v8i nan = load(nn + ia) | load(nn + ib);
+        const bool is_min = in.op == Op::Min;
+        store(ol, is_min ? vmin(al, bl) : vmax(al, bl));
+        store(oh, is_min ? vmin(ah, bh) : vmax(ah, bh));
+        store(on, nan);
+        const v8i first = is_min ? ah <= bl : bh <= al;
+        const v8i second = is_min ? bh < al : bl > ah;
+        const v8i c = pick(nan, v8i{}, pick(first, v8i{} + int32_t{kFirst}, pick(second, v8i{} + int32_t{kSecond}, v8i{})));
+        for (int k = 0; k < L; ++k) oc[k] = static_cast<uint8_t>(c[k]);
+        break;
+      }
+      case Op::Square:
+      case Op::Mul:
+      case Op::MulAdd: {
+        const v8f al = load(lo + ia), ah = load(hi + ia);
+        const v8i an = load(nn + ia);
+        if (in.op == Op::Mul && in.a != in.b) {
+          // mul_iv: the corners, everything where one is NaN.
+          const v8f bl = load(lo + ib), bh = load(hi + ib);
+          const v8i a_inf = (al == ninf) | (ah == inf), b_inf = (bl == ninf) | (bh == inf);
+          const v8i a_zero = (al <= zero) & (ah >= zero), b_zero = (bl <= zero) & (bh >= zero);
+          const v8i nan = an | load(nn + ib) | (a_inf & b_zero) | (b_inf & a_zero);
+          const v8f v0 = al * bl, v1 = al * bh, v2 = ah * bl, v3 = ah * bh;
+          const v8i any_nan = isnan(v0) | isnan(v1) | isnan(v2) | isnan(v3);
+          v8f l = v0, h = v0;
+          l = vmin(l, v1), h = vmax(h, v1);
+          l = vmin(l, v2), h = vmax(h, v2);
+          l = vmin(l, v3), h = vmax(h, v3);
+          store(ol, pick(any_nan, ninf, l));
+          store(oh, pick(any_nan, inf, h));
+          store(on, pick(any_nan, all, nan));
+          break;
+        }
+        if (in.op == Op::MulAdd && in.a != in.b) {
+          for (int k = 0; k < L; ++k) {
+            const Interval point[3] = {bx[0][k], bx[1][k], bx[2][k]};
+            const Interval r = interval_op(in.op, lane(in.a, k), lane(in.b, k), lane(in.c, k), in.imm, point);
+            ol[k] = r.lo, oh[k] = r.hi, on[k] = r.maybe_nan ? -1 : 0;
+          }
+          break;
+        }
+        // A square (x * x, square(x), or the fused x * x + c): monotone in |x| (and c). The
+        // magnitudes as abs_iv gives them for square(), as the evaluator's own case for the rest.
+        v8f ml, mh;
+        if (in.op == Op::Square) {
+          const v8i pos = al >= zero, neg = ah <= zero;
+          ml = pick(pos, al, pick(neg, -ah, zero));
+          mh = pick(pos, ah, pick(neg, -al, vmax(-al, ah)));
+        } else {
+          ml = pick(al > zero, al, pick(ah < zero, -ah, zero));
+          mh = vmax(vabs(al), vabs(ah));
+        }
+        if (in.op == Op::MulAdd) {
+          const v8f l = vfma(ml, ml, load(lo + ic)), h = vfma(mh, mh, load(hi + ic));
+          const v8i bad = isnan(l) | isnan(h);
+          store(ol, pick(bad, ninf, l));
+          store(oh, pick(bad, inf, h));
+          store(on, pick(bad, all, an | load(nn + ic)));
+        } else {
+          store(ol, ml * ml);
+          store(oh, mh * mh);
+          store(on, an);
+        }
+        break;
+      }
+      default: {
+        const bool chooses = in.op == Op::SmoothMin || in.op == Op::Select;
+        for (int k = 0; k < L; ++k) {
+          const Interval a = lane(in.a, k), b = lane(in.b, k), c = lane(in.c, k);
+          const Interval point[3] = {bx[0][k], bx[1][k], bx[2][k]};
+          const Interval r = interval_op(in.op, a, b, c, in.imm, point);
+          ol[k] = r.lo, oh[k] = r.hi, on[k] = r.maybe_nan ? -1 : 0;
+          if (chooses) oc[k] = interval_choice(in.op, a, b, c);
+        }
+        break;
+      }
+    }
+  }
+  for (int k = 0; k < n; ++k) out[k] = len ? lane(static_cast<uint32_t>(len - 1), k) : Interval::everything();
+}
+
+namespace {
+// std::nextafter(x, +inf) for x not NaN, lane by lane.
+inline v8f vup(v8f x) {
+  const v8i bits = reinterpret_cast<v8i>(x);
+  const v8i zero = x == splat(0.f), top = x == splat(kInf);
+  const v8i next = pick(x > splat(0.f), bits + 1, bits - 1);
+  return reinterpret_cast<v8f>(pick(top, bits, pick(zero, v8i{} + 1, next)));
+}
+inline v8i choices_of(const uint8_t* c) {
+  v8i v;
+  for (int k = 0; k < 8; ++k) v[k] = c[k];
+  return v;
+}
+}  // namespace
+
+// IntervalEvaluator::drop_irrelevant for the eight lanes at once: the same ceilings and
+// choices, each lane's `live` and `ceiling` a lane of a vector (lanes that do not need an
+// instruction leave it alone, as the scalar pass skips it).
+void IntervalBatch::drop_irrelevant(unsigned wanted) {
+  constexpr int L = kLanes;
+  const auto& code = tape_->code;
+  const size_t len = code.size();
+  if (len == 0) return;
+  ceil_.assign(len * L, -kInf);
+  live_.assign(len * L, 0);
+  live_bits_.assign(len, 0);
+  const v8f inf = splat(kInf), ninf = splat(-kInf);
+  store(&ceil_[(len - 1) * L], inf);
+  for (int k = 0; k < L; ++k) live_[(len - 1) * L + k] = ((wanted >> k) & 1u) ? -1 : 0;
+  float* cl = ceil_.data();
+  int32_t* lv = live_.data();
+  auto raise = [&](uint32_t arg, v8i m, v8f c) {
+    float* p = cl + size_t(arg) * L;
+    const v8f old = load(p);
+    store(p, pick(m, vmax(old, c), old));
+  };
+  auto mark = [&](uint32_t arg, v8i m) {
+    int32_t* p = lv + size_t(arg) * L;
+    store(p, load(p) | m);
+  };
+  for (size_t i = len; i-- > 0;) {
+    const v8i live = load(lv + i * L);
+    unsigned bits = 0;
+    for (int k = 0; k < L; ++k) bits |= (static_cast<unsigned>(live[k]) & 1u) << k;
+    if (!bits) continue;
+    live_bits_[i] = static_cast<uint8_t>(bits);  // final: every user of i comes after it
+    const Instr& in = code[i];
+    const v8f C = load(cl + i * L);
+    // A needed node whose value never matters (ceiling -inf) has nothing more to decide.
+    const v8i decide = live & (C != ninf);
+    uint8_t* chp = &choices_[i * L];
+    v8i ch = choices_of(chp);
+    const v8i both = ch == int32_t{kBoth}, first = ch == int32_t{kFirst}, second = ch == int32_t{kSecond};
+    switch (in.op) {
+      case Op::Min: {
+        const size_t ia = size_t(in.a) * L, ib = size_t(in.b) * L;
+        const v8f al = load(lo_.data() + ia), ah = load(hi_.data() + ia), bl = load(lo_.data() + ib),
+                  bh = load(hi_.data() + ib);
+        const v8i an = load(nan_.data() + ia), bn = load(nan_.data() + ib);
+        const v8i to_first = decide & both & ~bn & (bl >= C);
+        const v8i to_second = decide & both & ~to_first & ~an & (al >= C);
+        ch = pick(to_first, v8i{} + int32_t{kFirst}, pick(to_second, v8i{} + int32_t{kSecond}, ch));
+        const v8i f = ch == int32_t{kFirst}, sc = ch == int32_t{kSecond}, b = ~(f | sc);
+        raise(in.a, decide & f, C);
+        raise(in.b, decide & sc, C);
+        raise(in.a, decide & b, vmin(C, vup(bh)));
+        raise(in.b, decide & b, vmin(C, ah));
+        break;
+      }
+      case Op::SmoothMin: {
+        // Lane by lane, as the scalar pass (the smooth ceiling is worked out in double).
+        for (int k = 0; k < L; ++k) {
+          if (!decide[k]) continue;
+          const float Ck = C[k];
+          const Interval A = lane(in.a, k), B = lane(in.b, k), K = lane(in.c, k);
+          auto raise1 = [&](uint32_t arg, float c) {
+            float& x = cl[size_t(arg) * L + k];
+            x = std::max(x, c);
+          };
+          raise1(in.c, kInf);
+          uint8_t c = chp[k];
+          if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
+            if (c != kSecond) raise1(in.a, kInf);
+            if (c != kFirst) raise1(in.b, kInf);
+            continue;
+          }
+          const double kk = K.hi;
+          if (c == kBoth && Ck < kInf) {
+            if (!B.maybe_nan && double(B.lo) >= above(Ck, kk)) c = kFirst;
+            else if (!A.maybe_nan && double(A.lo) >= above(Ck, kk)) c = kSecond;
+          }
+          if (c == kFirst) raise1(in.a, Ck);
+          else if (c == kSecond) raise1(in.b, Ck);
+          else {
+            raise1(in.a, smooth_ceiling(Ck, B, kk));
+            raise1(in.b, smooth_ceiling(Ck, A, kk));
+          }
+          ch[k] = c;
+        }
+        break;
+      }
+      case Op::Max:
+        raise(in.a, decide & ~second, C);
+        raise(in.b, decide & ~first, C);
+        break;
+      case Op::Material:
+        raise(in.a, decide, C);
+        break;
+      case Op::Select:
+        raise(in.a, decide, inf);
+        raise(in.b, decide & ~second, C);
+        raise(in.c, decide & ~first, C);
+        break;
+      default: {
+        const int arity = op_arity(in.op);
+        if (arity >= 1) raise(in.a, decide, inf);
+        if (arity >= 2) raise(in.b, decide, inf);
+        if (arity >= 3) raise(in.c, decide, inf);
+        break;
+      }
+    }
+    for (int k = 0; k < L; ++k) chp[k] = static_cast<uint8_t>(ch[k]);
+    // The arguments this node needs, with its choice final.
+    const bool select = in.op == Op::Select;
+    const bool choice = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
+    if (choice) {
+      const v8i f = ch == int32_t{kFirst}, sc = ch == int32_t{kSecond}, b = ~(f | sc);
+      if (select) {
+        mark(in.a, live & b);
+        mark(in.b, live & ~sc);
+        mark(in.c, live & ~f);
+      } else {
+        mark(in.a, live & ~sc);
+        mark(in.b, live & ~f);
+        if (in.op == Op::SmoothMin) mark(in.c, live & b);  // the blend, while both sides are kept
+      }
+    } else {
+      const int arity = op_arity(in.op);
+      if (arity >= 1) mark(in.a, live);
+      if (arity >= 2) mark(in.b, live);
+      if (arity >= 3) mark(in.c, live);
+    }
+  }
+}
+
+void IntervalBatch::specialise(int k, Tape* out) {
+  Tape* outs[kLanes] = {};
+  if (k < 0 || k >= n_) k = 0;
+  outs[k] = out;
+  specialise_all(outs);
+}
+
+void IntervalBatch::specialise_all(Tape* const* outs) {
+  constexpr int L = kLanes;
+  const auto& code = tape_->code;
+  const size_t len = code.size();
+  unsigned wanted = 0;
+  for (int k = 0; k < n_; ++k)
+    if (outs[k]) {
+      wanted |= 1u << k;
+      outs[k]->dim = tape_->dim;
+      outs[k]->code.clear();
+      outs[k]->code.reserve(len);
+    }
+  if (len == 0 || !wanted) return;
+  drop_irrelevant(wanted);
+  // IntervalEvaluator::specialise's forward pass, for the wanted lanes together: a decided
+  // choice stands for its chosen argument, every other needed instruction is emitted with its
+  // arguments renumbered.
+  alias_.resize(len * L);
+  uint32_t count[L] = {};
+  for (uint32_t i = 0; i < len; ++i) {
+    unsigned bits = live_bits_[i];
+    if (!bits) continue;
+    const Instr& in = code[i];
+    const bool select = in.op == Op::Select;
+    const bool chooser = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
+    const int arity = op_arity(in.op);
+    uint32_t* al = &alias_[size_t(i) * L];
+    for (; bits; bits &= bits - 1) {
+      const int k = std::countr_zero(bits);
+      const uint8_t c = choices_[size_t(i) * L + k];
+      if (chooser && c != kBoth) {
+        const uint32_t arg = c == kFirst ? (select ? in.b : in.a) : (select ? in.c : in.b);
+        al[k] = alias_[size_t(arg) * L + k];
+        continue;
+      }
+      Instr e = in;
+      e.a = arity >= 1 ? alias_[size_t(in.a) * L + k] : 0;
+      e.b = arity >= 2 ? alias_[size_t(in.b) * L + k] : 0;
+      e.c = arity >= 3 ? alias_[size_t(in.c) * L + k] : 0;
+      outs[k]->code.push_back(e);
+      al[k] = count[k]++;
+    }
   }
 }
 

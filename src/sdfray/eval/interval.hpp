@@ -73,6 +73,45 @@ class IntervalEvaluator {
   std::vector<uint32_t> alias_;  // specialise(): each needed value's index in the output
 };
 
+// One tape over up to kLanes boxes in one pass: for each box the enclosures and choices
+// IntervalEvaluator gives, bit for bit. The commonest opcodes run as branch-free loops over
+// the lanes (vectorised), so an instruction costs one dispatch for all the boxes rather than
+// one per box; the rest go through interval_op lane by lane. For a cell's children, which
+// all start from the cell's tape (eval/spatial.hpp, render/sign_picture.hpp).
+class IntervalBatch {
+ public:
+  static constexpr int kLanes = 8;
+  explicit IntervalBatch(const Tape& tape) : tape_(&tape) {}
+  void retarget(const Tape& tape) { tape_ = &tape; }
+  const Tape& tape() const { return *tape_; }
+  // out[k]: the enclosure of the field over the box x[k] * y[k] * z[k], for k < n <= kLanes.
+  void eval(const Interval* x, const Interval* y, const Interval* z, int n, Interval* out);
+  // For box k of the last eval: IntervalEvaluator::specialise's tape (the ceilings, then the
+  // simplified tape) into *out.
+  void specialise(int k, Tape* out);
+  // The same for every box k < n of the last eval whose outs[k] is not null, in one backward
+  // and one forward pass for them all.
+  void specialise_all(Tape* const* outs);
+
+ private:
+  const Tape* tape_;
+  int n_ = 0;
+  std::vector<float> lo_, hi_;    // instruction i, lane k: [i * kLanes + k]
+  std::vector<int32_t> nan_;      // 0 or -1 (all bits)
+  std::vector<uint8_t> choices_;  // the same layout
+  // The ceilings (IntervalEvaluator::drop_irrelevant) of the lanes in `wanted` (a bit each),
+  // in one backward pass; live_bits_[i]: the lanes that need instruction i.
+  void drop_irrelevant(unsigned wanted);
+  Interval lane(uint32_t i, int k) const {
+    const size_t j = size_t(i) * kLanes + static_cast<size_t>(k);
+    return {lo_[j], hi_[j], nan_[j] != 0};
+  }
+  std::vector<uint8_t> live_bits_;
+  std::vector<float> ceil_;
+  std::vector<int32_t> live_;     // 0 or -1
+  std::vector<uint32_t> alias_;
+};
+
 // The choice a min/max/smooth-min/select instruction makes over argument enclosures a, b, c
 // (kBoth for every other opcode).
 uint8_t interval_choice(Op op, const Interval& a, const Interval& b, const Interval& c);

@@ -1,5 +1,7 @@
 #include "sdfray/eval/spatial.hpp"
 
+#include <array>
+#include <bit>
 #include <chrono>
 #include <atomic>
 #include <deque>
@@ -21,19 +23,32 @@ bool has_choice(const Tape& t) {
   return false;
 }
 
-// A tape's instructions as bytes (field by field: Instr has padding), to find equal tapes.
-std::string key_of(const Tape& t) {
-  std::string k;
-  k.reserve(t.code.size() * 17);
+// Equal tapes are stored once: a hash of the instructions finds the candidates, which are
+// compared field by field (Instr has padding).
+uint64_t hash_of(const Tape& t) {
+  uint64_t h = 0x9e3779b97f4a7c15ull ^ t.code.size();
+  auto mix = [&](uint64_t v) {
+    h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    h *= 0xff51afd7ed558ccdull;
+  };
   for (const Instr& in : t.code) {
-    k.push_back(static_cast<char>(in.op));
-    k.append(reinterpret_cast<const char*>(&in.a), 4);
-    k.append(reinterpret_cast<const char*>(&in.b), 4);
-    k.append(reinterpret_cast<const char*>(&in.c), 4);
-    k.append(reinterpret_cast<const char*>(&in.imm), 4);
+    mix(static_cast<uint64_t>(static_cast<uint8_t>(in.op)) | (static_cast<uint64_t>(in.a) << 8) |
+        (static_cast<uint64_t>(in.b) << 36));
+    mix(static_cast<uint64_t>(in.c) | (static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm)) << 32));
   }
-  return k;
+  return h ^ (h >> 29);
 }
+bool same_code(const Tape& x, const Tape& y) {
+  if (x.code.size() != y.code.size()) return false;
+  for (size_t i = 0; i < x.code.size(); ++i) {
+    const Instr &a = x.code[i], &b = y.code[i];
+    if (a.op != b.op || a.a != b.a || a.b != b.b || a.c != b.c ||
+        std::bit_cast<uint32_t>(a.imm) != std::bit_cast<uint32_t>(b.imm))
+      return false;
+  }
+  return true;
+}
+using TapeIndex = std::unordered_multimap<uint64_t, uint32_t>;
 
 // Subtrees from this depth are built on the threads (64 in 3D, 16 in 2D).
 constexpr int kTaskDepth = 2;
@@ -55,7 +70,7 @@ struct Cell {
 
 struct SpatialField::Builder {
   const Tape& full;
-  std::unordered_map<std::string, uint32_t> index;
+  TapeIndex index;
   size_t stored = 0;  // instructions in the interned tapes
   size_t leaf_total = 0;
   size_t cells = 0;
@@ -69,7 +84,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   const auto t0 = std::chrono::steady_clock::now();
   Builder b{full, {}, 0, 0, 0, {}, IntervalEvaluator(full)};
   tapes_.push_back(full);
-  b.index.emplace(key_of(full), 0u);
+  b.index.emplace(hash_of(full), 0u);
   leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
   // The outer grid first, with a quarter of the budgets, not refined where the inner grid
   // serves the points; then the inner grid with what is left (built first, the inner grid
@@ -112,28 +127,37 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   // One builder: the top of the tree (writing the grid's cells, the field's leaves and tapes)
   // or a subtree (its own; tape ids are local, 0 still the whole tape).
   struct Ctx {
-    explicit Ctx(const Tape& full) : iv(full) {}
+    explicit Ctx(const Tape& full) : iv(full), iv_tape(&full) {}
     IntervalEvaluator iv;
-    std::deque<Tape> scratch;  // per depth; a deque, so that growing it moves no tape in use
+    // Per depth, the tapes of a cell's children (the first also a cell's own, evaluated on
+    // its own); a deque, so that growing it moves no tape in use.
+    std::deque<std::array<Tape, 8>> scratch;
+    std::deque<IntervalBatch> batches;  // per depth: the children of the cell being split
     std::vector<Cell>* cells = nullptr;
     std::vector<Leaf>* leaves = nullptr;
     std::vector<Tape>* tapes = nullptr;
-    std::unordered_map<std::string, uint32_t>* index = nullptr;
+    TapeIndex* index = nullptr;
     std::vector<Cell> own_cells;
     std::vector<Leaf> own_leaves;
     std::vector<Tape> own_tapes;
-    std::unordered_map<std::string, uint32_t> own_index;
+    TapeIndex own_index;
     size_t stored = 0, stored_limit = 0, leaf_total = 0, empty = 0;
     bool starved = false;  // a split was refused for the budget of stored instructions
     int depth = 0;
+    void release() {
+      batches.clear();
+      scratch.clear();
+      iv = IntervalEvaluator(*iv_tape);
+    }
+    const Tape* iv_tape = nullptr;
     uint32_t intern(const Tape& t) {
-      std::string k = key_of(t);
-      auto it = index->find(k);
-      if (it != index->end()) return it->second;
+      const uint64_t k = hash_of(t);
+      for (auto [it, end] = index->equal_range(k); it != end; ++it)
+        if (same_code((*tapes)[it->second], t)) return it->second;
       stored += t.code.size();
       tapes->push_back(t);
       const uint32_t id = static_cast<uint32_t>(tapes->size() - 1);
-      index->emplace(std::move(k), id);
+      index->emplace(k, id);
       return id;
     }
   };
@@ -166,11 +190,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   // evenly rather than the first cells visited deeply; the subtrees left for the threads get
   // equal parts. The budget of stored instructions is first come first served within the
   // head and within each subtree (see below for the subtrees' parts).
-  auto build = [&](auto& self, Ctx& c, uint32_t cell_index, const uint32_t* i, int depth, int stale,
-                   const Tape& parent, uint32_t* parent_id, size_t cell_limit) -> void {
-    std::vector<Cell>& cs = *c.cells;
+  // The box of the cell at finest cells i of this depth (padded, see above).
+  auto cell_box = [&](const uint32_t* i, int depth, Interval* box) {
     const uint32_t span = 1u << (depth_max - depth);
-    Interval box[3];
     for (int a = 0; a < 3; ++a) {
       if (a == 2 && dim_ == 2) {
         box[a] = {0.f, 0.f, false};
@@ -181,6 +203,17 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       const float pad = 1e-3f * cell[a] + 4e-6f * std::max(std::fabs(lo), std::fabs(hi));
       box[a] = {lo - pad, hi + pad, false};
     }
+  };
+  // `given`: the cell's tape, specialised with its siblings' from their parent's (a cell's
+  // children are evaluated together), and `given_r` its interval; or null: the cell is
+  // evaluated here on its own.
+  auto build = [&](auto& self, Ctx& c, uint32_t cell_index, const uint32_t* i, int depth, int stale,
+                   const Tape& parent, uint32_t* parent_id, size_t cell_limit, Tape* given,
+                   Interval given_r) -> void {
+    std::vector<Cell>& cs = *c.cells;
+    const uint32_t span = 1u << (depth_max - depth);
+    Interval box[3];
+    cell_box(i, depth, box);
     // A cell wholly inside the region another grid serves is never looked up here.
     if (served && box[0].lo >= served->lo.x && box[0].hi <= served->hi.x && box[1].lo >= served->lo.y &&
         box[1].hi <= served->hi.y && (dim_ == 2 || (box[2].lo >= served->lo.z && box[2].hi <= served->hi.z))) {
@@ -189,16 +222,19 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       return;
     }
     IntervalEvaluator& iv = c.iv;
-    iv.retarget(parent);
-    const Interval r = iv.eval(box[0], box[1], box[2]);
+    Interval r = given_r;
+    if (!given) {
+      iv.retarget(parent);
+      r = iv.eval(box[0], box[1], box[2]);
+    }
     uint32_t sign = 0;
     if (!r.maybe_nan && r.hi < 0.f) sign = kNegative;
     if (!r.maybe_nan && r.lo > 0.f) sign = kPositive;
-    // This level's scratch tape (its capacity reused from cell to cell; the children use the
-    // next level's).
+    // The cell's tape: specialised with its siblings', or here into this level's first
+    // scratch tape (capacities are reused from cell to cell; the children use the next level's).
     if (c.scratch.size() <= static_cast<size_t>(depth)) c.scratch.resize(depth + 1);
-    Tape& mine = c.scratch[depth];
-    iv.specialise(&mine);  // the choices, the ceilings, and the simplified tape
+    Tape& mine = given ? *given : c.scratch[depth][0];
+    if (!given) iv.specialise(&mine);  // the choices, the ceilings, and the simplified tape
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();
@@ -264,27 +300,49 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       task_parents.push_back(t);
       child_parent = &task_parents.back();
     }
+    const bool to_tasks = &c == &head && depth + 1 == task_depth;
+    uint32_t ci[8][3];
+    for (int k = 0; k < fan; ++k)
+      for (int a = 0; a < 3; ++a)
+        ci[k][a] = i[a] + (a < dim_ ? ((static_cast<uint32_t>(k) >> a) & 1u) * half : 0u);
+    // The children on intervals together, in one pass over this cell's tape, and specialised
+    // together (into the next depth's scratch tapes).
+    Interval rs[8];
+    Tape* kids[8] = {};
+    if (!to_tasks) {
+      while (c.batches.size() <= static_cast<size_t>(depth + 1)) c.batches.emplace_back(*child_parent);
+      if (c.scratch.size() <= static_cast<size_t>(depth + 1)) c.scratch.resize(depth + 2);
+      IntervalBatch* batch = &c.batches[depth + 1];
+      batch->retarget(*child_parent);
+      Interval bx[8], by[8], bz[8];
+      for (int k = 0; k < fan; ++k) {
+        Interval b3[3];
+        cell_box(ci[k], depth + 1, b3);
+        bx[k] = b3[0], by[k] = b3[1], bz[k] = b3[2];
+      }
+      batch->eval(bx, by, bz, fan, rs);
+      for (int k = 0; k < fan; ++k) kids[k] = &c.scratch[depth + 1][k];
+      batch->specialise_all(kids);
+    }
     for (int k = 0; k < fan; ++k) {
-      uint32_t ci[3];
-      for (int a = 0; a < 3; ++a) ci[a] = i[a] + (a < dim_ ? ((static_cast<uint32_t>(k) >> a) & 1u) * half : 0u);
       const int child_stale = shrank_much || depth < options.min_depth ? 0 : stale + 1;
-      if (&c == &head && depth + 1 == task_depth) {
+      if (to_tasks) {
         const size_t cells_left = cell_limit > cs.size() ? cell_limit - cs.size() : 0;
-        tasks.push_back(Task{first + static_cast<uint32_t>(k), {ci[0], ci[1], ci[2]}, depth + 1, child_stale,
+        tasks.push_back(Task{first + static_cast<uint32_t>(k), {ci[k][0], ci[k][1], ci[k][2]}, depth + 1, child_stale,
                              child_parent, *my_id, cells_left / static_cast<size_t>(fan) + 1});
         continue;
       }
       const size_t left = static_cast<size_t>(fan - k);
       const size_t cells_left = cell_limit > cs.size() ? cell_limit - cs.size() : 0;
-      self(self, c, first + static_cast<uint32_t>(k), ci, depth + 1, child_stale, *child_parent, my_id,
-           cs.size() + cells_left / left);
+      self(self, c, first + static_cast<uint32_t>(k), ci[k], depth + 1, child_stale, *child_parent, my_id,
+           cs.size() + cells_left / left, kids[k], rs[k]);
     }
   };
   const uint32_t origin[3] = {0, 0, 0};
   uint32_t full_id = 0;
   const size_t cells_left = options.max_cells > b.cells ? options.max_cells - b.cells : 0;
   build(build, head, 0, origin, 0, 0, b.full, &full_id,
-        static_cast<size_t>(static_cast<double>(cells_left) * share) + 1);
+        static_cast<size_t>(static_cast<double>(cells_left) * share) + 1, nullptr, Interval{});
 
   // The subtrees, on the threads. Each first gets kOvercommit equal parts of the stored
   // instructions the head left; then what the subtrees that did not run out left is shared
@@ -312,7 +370,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         c->own_cells.resize(1);
         // A parent tape the head already stored keeps its id, marked as the field's.
         uint32_t pid = tk.parent_id == UINT32_MAX ? UINT32_MAX : tk.parent_id | kGlobalId;
-        build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells);
+        build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells, nullptr, Interval{});
+        c->release();  // the workspaces: only the cells, leaves and tapes are merged
         done[k] = std::move(c);
       }
     };

@@ -637,7 +637,7 @@ struct Worker {
     const RenderSettings& s = scene.render;
     constexpr int L = BatchEvaluator::kLanes;
     vec3 o[L];
-    float tmax[L];
+    float tmax[L] = {};
     MarchResult hit[L];
     // With a clip box, rays start where they enter it and end where they leave it.
     float t0[L];
@@ -878,9 +878,9 @@ struct Worker {
       if (record_aov) {
         aov[i] = {0.f, d, 1, d < 0.f ? Termination::Hit : Termination::MaxDistance, {0, 0, 0}, 0};
         if (record_material) {
-          MaterialSample m;
-          point.eval_material(vec3{x[i], y[i], z[i]}, &m);
-          aov[i].material = index(m.id);
+          MaterialSample ms;
+          point.eval_material(vec3{x[i], y[i], z[i]}, &ms);
+          aov[i].material = index(ms.id);
         }
       }
       if (scene.render.style == Style2D::Sign) {
