@@ -5,6 +5,10 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
+
 #include "sdfray/math/scalar.hpp"
 
 namespace sdfray {
@@ -672,7 +676,7 @@ inline v8i load(const int32_t* p) {
 }
 inline void store(float* p, v8f v) { std::memcpy(p, &v, sizeof v); }
 inline void store(int32_t* p, v8i v) { std::memcpy(p, &v, sizeof v); }
-inline v8f splat(float f) { return v8f{} + f; }
+inline v8f splat(float f) { return v8f{f, f, f, f, f, f, f, f}; }  // (0 + f would lose -0)
 // m ? a : b, lane by lane.
 inline v8f pick(v8i m, v8f a, v8f b) {
   return reinterpret_cast<v8f>((reinterpret_cast<v8i>(a) & m) | (reinterpret_cast<v8i>(b) & ~m));
@@ -695,6 +699,16 @@ inline v8f vfma(v8f a, v8f b, v8f c) {
   return load(x);
 }
 inline v8i isnan(v8f a) { return a != a; }
+// Bit k: lane k of the mask is set.
+inline unsigned lane_bits(v8i m) {
+#if defined(__AVX__)
+  return static_cast<unsigned>(_mm256_movemask_ps(reinterpret_cast<__m256>(m)));
+#else
+  unsigned bits = 0;
+  for (int k = 0; k < 8; ++k) bits |= (static_cast<unsigned>(m[k]) & 1u) << k;
+  return bits;
+#endif
+}
 
 }  // namespace
 
@@ -712,14 +726,20 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
   }
   // Lanes past n repeat lane 0 (their values are computed and never read).
   Interval bx[3][L];
+  v8f var_lo[3], var_hi[3];
+  v8i var_nan[3];
   for (int k = 0; k < L; ++k) {
     const int j = k < n ? k : 0;
     bx[0][k] = x[j], bx[1][k] = y[j], bx[2][k] = z[j];
+    for (int a = 0; a < 3; ++a) {
+      var_lo[a][k] = bx[a][k].lo, var_hi[a][k] = bx[a][k].hi;
+      var_nan[a][k] = bx[a][k].maybe_nan ? -1 : 0;
+    }
   }
   float* lo = lo_.data();
   float* hi = hi_.data();
   int32_t* nn = nan_.data();
-  uint8_t* ch = choices_.data();
+  int32_t* ch = choices_.data();
   auto lane = [&](uint32_t i, int k) { return Interval{lo[i * L + k], hi[i * L + k], nn[i * L + k] != 0}; };
   const v8f inf = splat(kInf), ninf = splat(-kInf), zero = splat(0.f);
   const v8i all = v8i{} - 1;
@@ -728,20 +748,25 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
     float* ol = lo + i * L;
     float* oh = hi + i * L;
     int32_t* on = nn + i * L;
-    uint8_t* oc = ch + i * L;
-    std::memset(oc, kBoth, L);
+    int32_t* oc = ch + i * L;
+    store(oc, v8i{} + int32_t{kBoth});
     const size_t ia = size_t(in.a) * L, ib = size_t(in.b) * L, ic = size_t(in.c) * L;
     switch (in.op) {
+      // Whole vectors stored (a later load of the lanes from scalar stores would stall).
       case Op::Const: {
         const Interval p = Interval::point(in.imm);
-        for (int k = 0; k < L; ++k) ol[k] = p.lo, oh[k] = p.hi, on[k] = p.maybe_nan ? -1 : 0;
+        store(ol, splat(p.lo));
+        store(oh, splat(p.hi));
+        store(on, v8i{} - (p.maybe_nan ? 1 : 0));
         break;
       }
       case Op::VarX:
       case Op::VarY:
       case Op::VarZ: {
-        const Interval* v = bx[in.op == Op::VarX ? 0 : in.op == Op::VarY ? 1 : 2];
-        for (int k = 0; k < L; ++k) ol[k] = v[k].lo, oh[k] = v[k].hi, on[k] = v[k].maybe_nan ? -1 : 0;
+        const int a = in.op == Op::VarX ? 0 : in.op == Op::VarY ? 1 : 2;
+        store(ol, var_lo[a]);
+        store(oh, var_hi[a]);
+        store(on, var_nan[a]);
         break;
       }
       case Op::Add:
@@ -794,8 +819,7 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         store(on, nan);
         const v8i first = is_min ? ah <= bl : bh <= al;
         const v8i second = is_min ? bh < al : bl > ah;
-        const v8i c = pick(nan, v8i{}, pick(first, v8i{} + int32_t{kFirst}, pick(second, v8i{} + int32_t{kSecond}, v8i{})));
-        for (int k = 0; k < L; ++k) oc[k] = static_cast<uint8_t>(c[k]);
+        store(oc, pick(nan, v8i{}, pick(first, v8i{} + int32_t{kFirst}, pick(second, v8i{} + int32_t{kSecond}, v8i{}))));
         break;
       }
       case Op::Square:
@@ -876,11 +900,6 @@ inline v8f vup(v8f x) {
   const v8i next = pick(x > splat(0.f), bits + 1, bits - 1);
   return reinterpret_cast<v8f>(pick(top, bits, pick(zero, v8i{} + 1, next)));
 }
-inline v8i choices_of(const uint8_t* c) {
-  v8i v;
-  for (int k = 0; k < 8; ++k) v[k] = c[k];
-  return v;
-}
 }  // namespace
 
 // IntervalEvaluator::drop_irrelevant for the eight lanes at once: the same ceilings and
@@ -910,16 +929,25 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
   };
   for (size_t i = len; i-- > 0;) {
     const v8i live = load(lv + i * L);
-    unsigned bits = 0;
-    for (int k = 0; k < L; ++k) bits |= (static_cast<unsigned>(live[k]) & 1u) << k;
+    const unsigned bits = lane_bits(live);
     if (!bits) continue;
     live_bits_[i] = static_cast<uint8_t>(bits);  // final: every user of i comes after it
     const Instr& in = code[i];
     const v8f C = load(cl + i * L);
     // A needed node whose value never matters (ceiling -inf) has nothing more to decide.
     const v8i decide = live & (C != ninf);
-    uint8_t* chp = &choices_[i * L];
-    v8i ch = choices_of(chp);
+    // The common case: no choice to make, every argument needed below any ceiling.
+    const bool select = in.op == Op::Select;
+    const bool choice = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
+    if (!choice && in.op != Op::Material) {
+      const int arity = op_arity(in.op);
+      if (arity >= 1) raise(in.a, decide, inf), mark(in.a, live);
+      if (arity >= 2) raise(in.b, decide, inf), mark(in.b, live);
+      if (arity >= 3) raise(in.c, decide, inf), mark(in.c, live);
+      continue;
+    }
+    int32_t* chp = &choices_[i * L];
+    v8i ch = load(chp);
     const v8i both = ch == int32_t{kBoth}, first = ch == int32_t{kFirst}, second = ch == int32_t{kSecond};
     switch (in.op) {
       case Op::Min: {
@@ -948,7 +976,7 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
             x = std::max(x, c);
           };
           raise1(in.c, kInf);
-          uint8_t c = chp[k];
+          uint8_t c = static_cast<uint8_t>(chp[k]);
           if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
             if (c != kSecond) raise1(in.a, kInf);
             if (c != kFirst) raise1(in.b, kInf);
@@ -989,10 +1017,8 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
         break;
       }
     }
-    for (int k = 0; k < L; ++k) chp[k] = static_cast<uint8_t>(ch[k]);
+    store(chp, ch);
     // The arguments this node needs, with its choice final.
-    const bool select = in.op == Op::Select;
-    const bool choice = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
     if (choice) {
       const v8i f = ch == int32_t{kFirst}, sc = ch == int32_t{kSecond}, b = ~(f | sc);
       if (select) {
@@ -1030,14 +1056,18 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
       wanted |= 1u << k;
       outs[k]->dim = tape_->dim;
       outs[k]->code.clear();
-      outs[k]->code.reserve(len);
     }
   if (len == 0 || !wanted) return;
   drop_irrelevant(wanted);
   // IntervalEvaluator::specialise's forward pass, for the wanted lanes together: a decided
   // choice stands for its chosen argument, every other needed instruction is emitted with its
   // arguments renumbered.
+  // Each lane's instructions go to its part of emit_ (grown once, never cleared), then to its
+  // tape in one copy.
   alias_.resize(len * L);
+  if (emit_.size() < len * L) emit_.resize(len * L);
+  Instr* dst[L];
+  for (int k = 0; k < L; ++k) dst[k] = emit_.data() + size_t(k) * len;
   uint32_t count[L] = {};
   for (uint32_t i = 0; i < len; ++i) {
     unsigned bits = live_bits_[i];
@@ -1047,9 +1077,10 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
     const bool chooser = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
     const int arity = op_arity(in.op);
     uint32_t* al = &alias_[size_t(i) * L];
+    const int32_t* ch = &choices_[size_t(i) * L];
     for (; bits; bits &= bits - 1) {
       const int k = std::countr_zero(bits);
-      const uint8_t c = choices_[size_t(i) * L + k];
+      const int32_t c = ch[k];
       if (chooser && c != kBoth) {
         const uint32_t arg = c == kFirst ? (select ? in.b : in.a) : (select ? in.c : in.b);
         al[k] = alias_[size_t(arg) * L + k];
@@ -1059,10 +1090,12 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
       e.a = arity >= 1 ? alias_[size_t(in.a) * L + k] : 0;
       e.b = arity >= 2 ? alias_[size_t(in.b) * L + k] : 0;
       e.c = arity >= 3 ? alias_[size_t(in.c) * L + k] : 0;
-      outs[k]->code.push_back(e);
+      dst[k][count[k]] = e;
       al[k] = count[k]++;
     }
   }
+  for (int k = 0; k < L; ++k)
+    if ((wanted >> k) & 1u) outs[k]->code.assign(dst[k], dst[k] + count[k]);
 }
 
 }  // namespace sdfray

@@ -98,7 +98,7 @@ class IntervalBatch {
   int n_ = 0;
   std::vector<float> lo_, hi_;    // instruction i, lane k: [i * kLanes + k]
   std::vector<int32_t> nan_;      // 0 or -1 (all bits)
-  std::vector<uint8_t> choices_;  // the same layout
+  std::vector<int32_t> choices_;  // the same layout
   // The ceilings (IntervalEvaluator::drop_irrelevant) of the lanes in `wanted` (a bit each),
   // in one backward pass; live_bits_[i]: the lanes that need instruction i.
   void drop_irrelevant(unsigned wanted);
@@ -110,6 +110,7 @@ class IntervalBatch {
   std::vector<float> ceil_;
   std::vector<int32_t> live_;     // 0 or -1
   std::vector<uint32_t> alias_;
+  std::vector<Instr> emit_;
 };
 
 // The choice a min/max/smooth-min/select instruction makes over argument enclosures a, b, c

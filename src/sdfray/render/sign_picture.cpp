@@ -1,6 +1,7 @@
 #include "sdfray/render/sign_picture.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <barrier>
 #include <chrono>
@@ -29,10 +30,13 @@ constexpr int kDepthFirst = 128;
 
 // One thread's workspace and counts.
 struct TileWorker {
-  explicit TileWorker(const Tape& full) : interval(full) {}
-  IntervalEvaluator interval;
+  explicit TileWorker(const Tape& full) : top(full) {}
   TapeRunner runner;
-  std::deque<Tape> scratch;  // per depth below kDepthFirst (a deque: growing it moves no tape)
+  // Per depth below kDepthFirst: the four children's tapes, and their intervals evaluated
+  // together (deques: growing them moves nothing in use).
+  std::deque<std::array<Tape, 4>> scratch;
+  std::deque<IntervalBatch> batches;
+  IntervalBatch top;  // for the levels above kDepthFirst
   SignPictureStats stats;
   double seconds = 0;
 };
@@ -49,29 +53,26 @@ struct Picture {
   int leaf;
 };
 
-// The tile of side `size` at (x0, y0) with its parent's tape: filled if its interval decides
-// the sign; else its tape is specialised into `mine`. Returns whether it must go on (its
-// children, or its pixels at leaf size).
-bool specialise(TileWorker& w, const Picture& pic, const Tape& parent, int x0, int y0, int size, Tape* mine) {
+// The box of the tile of side `size` at (x0, y0): its pixel centres span [xs[x0], xs[x1 - 1]]
+// x [ys[y1 - 1], ys[y0]], so the box holds every point the tile samples, and nothing needs
+// padding.
+void tile_box(const Picture& pic, int x0, int y0, int size, Interval* bx, Interval* by) {
   const int x1 = std::min(x0 + size, pic.image->width), y1 = std::min(y0 + size, pic.image->height);
-  const auto t0 = std::chrono::steady_clock::now();
-  // The tile's pixel centres span [xs[x0], xs[x1 - 1]] x [ys[y1 - 1], ys[y0]]: the box holds
-  // every point the tile samples, and nothing needs padding.
   const float xa = pic.xs[x0], xb = pic.xs[x1 - 1], ya = pic.ys[y1 - 1], yb = pic.ys[y0];
-  w.interval.retarget(parent);
-  const Interval r = w.interval.eval({std::min(xa, xb), std::max(xa, xb), false},
-                                     {std::min(ya, yb), std::max(ya, yb), false}, {0.f, 0.f, false});
+  *bx = {std::min(xa, xb), std::max(xa, xb), false};
+  *by = {std::min(ya, yb), std::max(ya, yb), false};
+}
+
+// Fills the tile if its interval decides the sign (black where f < 0; white where f >= 0 or
+// NaN). Returns whether it must go on (its children, or its pixels at leaf size).
+bool undecided(TileWorker& w, const Picture& pic, const Interval& r, int x0, int y0, int size) {
   ++w.stats.tiles;
-  // Black where f < 0; white where f >= 0 or NaN.
   const bool black = !r.maybe_nan && r.hi < 0.f, white = r.lo >= 0.f;
-  if (black || white) {
-    fill(pic.image, x0, y0, x1, y1, black ? 0 : 255);
-    ++w.stats.decided;
-  } else {
-    w.interval.specialise(mine);
-  }
-  w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return !(black || white);
+  if (!(black || white)) return true;
+  const int x1 = std::min(x0 + size, pic.image->width), y1 = std::min(y0 + size, pic.image->height);
+  fill(pic.image, x0, y0, x1, y1, black ? 0 : 255);
+  ++w.stats.decided;
+  return false;
 }
 
 // A leaf's pixels, kLanes at a time, with the tile's tape.
@@ -106,17 +107,34 @@ void evaluate_pixels(TileWorker& w, const Picture& pic, const Tape& t, int x0, i
   if (n) flush();
 }
 
-// Everything below a tile whose tape is `t`, depth first.
+// Everything below a tile whose tape is `t`, depth first: its four children on intervals
+// together, those left undecided specialised together, then each of them.
 void descend(TileWorker& w, const Picture& pic, const Tape& t, int x0, int y0, int size, size_t depth) {
   if (size <= pic.leaf) return evaluate_pixels(w, pic, t, x0, y0, size);
+  const auto t0 = std::chrono::steady_clock::now();
   const int half = size / 2;
   if (w.scratch.size() <= depth) w.scratch.resize(depth + 1);
-  Tape& mine = w.scratch[depth];
+  while (w.batches.size() <= depth) w.batches.emplace_back(t);
+  IntervalBatch& batch = w.batches[depth];
+  batch.retarget(t);
+  int cx[4], cy[4], m = 0;
+  Interval bx[4], by[4], bz[4], r[4];
   for (int q = 0; q < 4; ++q) {
-    const int cx = x0 + (q & 1) * half, cy = y0 + (q >> 1) * half;
-    if (cx >= pic.image->width || cy >= pic.image->height) continue;
-    if (specialise(w, pic, t, cx, cy, half, &mine)) descend(w, pic, mine, cx, cy, half, depth + 1);
+    cx[m] = x0 + (q & 1) * half, cy[m] = y0 + (q >> 1) * half;
+    if (cx[m] >= pic.image->width || cy[m] >= pic.image->height) continue;
+    tile_box(pic, cx[m], cy[m], half, &bx[m], &by[m]);
+    bz[m] = {0.f, 0.f, false};
+    ++m;
   }
+  batch.eval(bx, by, bz, m, r);
+  Tape* kids[IntervalBatch::kLanes] = {};
+  bool any = false;
+  for (int j = 0; j < m; ++j)
+    if (undecided(w, pic, r[j], cx[j], cy[j], half)) kids[j] = &w.scratch[depth][j], any = true;
+  if (any) batch.specialise_all(kids);
+  w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (int j = 0; j < m; ++j)
+    if (kids[j]) descend(w, pic, *kids[j], cx[j], cy[j], half, depth + 1);
 }
 
 }  // namespace
@@ -143,14 +161,34 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   std::vector<std::unique_ptr<TileWorker>> workers;
   for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<TileWorker>(tape));
 
-  auto process = [&](TileWorker& w, size_t index) {
-    const Tile& tile = level[index];
-    const Tape& parent = first ? tape : tapes[cur ^ 1][tile.parent];
-    Tape& mine = tapes[cur][index];
-    if (!specialise(w, pic, parent, tile.x0, tile.y0, size, &mine)) return;
-    if (size <= leaf) evaluate_pixels(w, pic, mine, tile.x0, tile.y0, size);
-    else if (size <= kDepthFirst) descend(w, pic, mine, tile.x0, tile.y0, size, 0);
-    else split[index] = 1;
+  // The tiles of a level come in groups of siblings (one, the whole picture, at first): a
+  // group's tiles on intervals together, from their parent's tape, and specialised together.
+  std::vector<uint32_t> group_start{0, 1};
+  auto process = [&](TileWorker& w, size_t g) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const uint32_t b = group_start[g], e = group_start[g + 1];
+    const Tape& parent = first ? tape : tapes[cur ^ 1][level[b].parent];
+    Interval bx[4], by[4], bz[4], r[4];
+    const int m = static_cast<int>(e - b);
+    for (int j = 0; j < m; ++j) {
+      tile_box(pic, level[b + j].x0, level[b + j].y0, size, &bx[j], &by[j]);
+      bz[j] = {0.f, 0.f, false};
+    }
+    w.top.retarget(parent);
+    w.top.eval(bx, by, bz, m, r);
+    Tape* kids[IntervalBatch::kLanes] = {};
+    bool any = false;
+    for (int j = 0; j < m; ++j)
+      if (undecided(w, pic, r[j], level[b + j].x0, level[b + j].y0, size)) kids[j] = &tapes[cur][b + j], any = true;
+    if (any) w.top.specialise_all(kids);
+    w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (int j = 0; j < m; ++j) {
+      if (!kids[j]) continue;
+      const Tile& tile = level[b + j];
+      if (size <= leaf) evaluate_pixels(w, pic, *kids[j], tile.x0, tile.y0, size);
+      else if (size <= kDepthFirst) descend(w, pic, *kids[j], tile.x0, tile.y0, size, 0);
+      else split[b + j] = 1;
+    }
   };
 
   // Between levels (one thread, the others waiting): the split tiles' quarters become the
@@ -167,6 +205,10 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
       }
     }
     level.swap(next);
+    group_start.clear();
+    for (uint32_t i = 0; i < level.size(); ++i)
+      if (i == 0 || level[i].parent != level[i - 1].parent) group_start.push_back(i);
+    group_start.push_back(static_cast<uint32_t>(level.size()));
     size = half;
     first = false;
     cur ^= 1;
@@ -183,7 +225,7 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   auto run = [&](int id) {
     TileWorker& w = *workers[id];
     while (true) {
-      for (size_t i; (i = next_tile.fetch_add(1, std::memory_order_relaxed)) < level.size();) process(w, i);
+      for (size_t g; (g = next_tile.fetch_add(1, std::memory_order_relaxed)) + 1 < group_start.size();) process(w, g);
       sync.arrive_and_wait();
       if (finished) return;
     }

@@ -33,6 +33,6 @@ struct SignPictureStats {
 // pixel centres' coordinates, xs increasing and ys decreasing. `leaf`: the side of the tiles
 // evaluated pixel by pixel (a power of two).
 void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const std::vector<float>& ys, int threads,
-                         Image8* image, SignPictureStats* stats, int leaf = 32);
+                         Image8* image, SignPictureStats* stats, int leaf = 16);
 
 }  // namespace sdfray
