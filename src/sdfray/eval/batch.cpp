@@ -138,7 +138,9 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
   if (n <= 0) return;
   alignas(64) float px[kLanes], py[kLanes], pz[kLanes];
   const int blocks = pad_inputs(x, y, z, n, px, py, pz);
-  if (kernel_) {
+  // (The materials need the second entry, which may still be compiling: the interpreter
+  // stores the same slots meanwhile.)
+  if (kernel_ && (!keep_slots || kernel_->has_slots())) {
     alignas(64) float r[kLanes];
     if (keep_slots) kernel_->run_slots(px, py, pz, r, blocks, slots_.get(), kLanes);
     else kernel_->run(px, py, pz, r, blocks);

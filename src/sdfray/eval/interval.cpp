@@ -25,12 +25,29 @@ constexpr double kTrigSlack = 1e-6;
 // within 1 ulp, so 2 would do for a monotone function; 4 leaves room.
 constexpr int kLibUlps = 4;
 
+// std::nextafter(x, -inf) and std::nextafter(x, +inf), n times, on the bits.
 float down(float x, int n = 1) {
-  for (int i = 0; i < n; ++i) x = std::nextafter(x, -kInf);
+  for (int i = 0; i < n; ++i) {
+    if (x != x || x == -kInf) return x;
+    if (x == 0.f) {
+      x = -std::numeric_limits<float>::denorm_min();
+      continue;
+    }
+    const uint32_t b = std::bit_cast<uint32_t>(x);
+    x = std::bit_cast<float>(x > 0.f ? b - 1u : b + 1u);
+  }
   return x;
 }
 float up(float x, int n = 1) {
-  for (int i = 0; i < n; ++i) x = std::nextafter(x, kInf);
+  for (int i = 0; i < n; ++i) {
+    if (x != x || x == kInf) return x;
+    if (x == 0.f) {
+      x = std::numeric_limits<float>::denorm_min();
+      continue;
+    }
+    const uint32_t b = std::bit_cast<uint32_t>(x);
+    x = std::bit_cast<float>(x > 0.f ? b + 1u : b - 1u);
+  }
   return x;
 }
 // The float at or below (above) a double.
@@ -876,8 +893,21 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         }
         break;
       }
+      case Op::Material:
+        store(ol, load(lo + ia));
+        store(oh, load(hi + ia));
+        store(on, load(nn + ia));
+        break;
+      case Op::SmoothMin:
+        for (int k = 0; k < L; ++k) {
+          const Interval a = lane(in.a, k), b = lane(in.b, k), c = lane(in.c, k);
+          const Interval r = smooth_min_iv(a, b, c);
+          ol[k] = r.lo, oh[k] = r.hi, on[k] = r.maybe_nan ? -1 : 0;
+          oc[k] = interval_choice(in.op, a, b, c);
+        }
+        break;
       default: {
-        const bool chooses = in.op == Op::SmoothMin || in.op == Op::Select;
+        const bool chooses = in.op == Op::Select;
         for (int k = 0; k < L; ++k) {
           const Interval a = lane(in.a, k), b = lane(in.b, k), c = lane(in.c, k);
           const Interval point[3] = {bx[0][k], bx[1][k], bx[2][k]};

@@ -28,7 +28,8 @@ namespace sdfray {
 // One JIT for the process (starting one costs more than compiling a tape); each kernel's code
 // is a module of its own, removed with the kernel.
 struct JitKernel::Impl {
-  llvm::orc::ResourceTrackerSP tracker;
+  llvm::orc::ResourceTrackerSP tracker, slots_tracker;
+  std::string name;
 };
 
 namespace {
@@ -38,9 +39,10 @@ std::string g_jit_error;
 }  // namespace
 
 JitKernel::~JitKernel() {
-  if (!impl_ || !impl_->tracker) return;
+  if (!impl_) return;
   std::lock_guard<std::mutex> lock(g_mutex);
-  llvm::consumeError(impl_->tracker->remove());
+  if (impl_->tracker) llvm::consumeError(impl_->tracker->remove());
+  if (impl_->slots_tracker) llvm::consumeError(impl_->slots_tracker->remove());
 }
 
 bool jit_built() { return true; }
@@ -318,54 +320,78 @@ void jit_warm_up() {
   std::call_once(g_warm_up_once, [] { g_warm_up.thread = std::thread(start_llvm); });
 }
 
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why) {
+namespace {
+
+// One module holding the tape's function `name` (the second entry when `slots`), added to the
+// JIT under a tracker of its own; returns its address, or 0 with *why. Under g_mutex.
+uint64_t add_function(const Tape& tape, const std::string& name, bool slots, llvm::orc::ResourceTrackerSP* tracker,
+                      std::string* why) {
+  auto ctx = std::make_unique<llvm::LLVMContext>();
+  auto module = std::make_unique<llvm::Module>("sdfray_tape", *ctx);
+  module->setDataLayout(g_jit->getDataLayout());
+  module->setTargetTriple(g_jit->getTargetTriple().str());
+  {
+    Emitter e(*ctx, *module);
+    e.emit(tape, name, slots);
+  }
+  std::string verify;
+  llvm::raw_string_ostream os(verify);
+  if (llvm::verifyModule(*module, &os)) {
+    *why = "the compiled tape is malformed: " + os.str();
+    return 0;
+  }
+  *tracker = g_jit->getMainJITDylib().createResourceTracker();
+  if (auto err = g_jit->addIRModule(*tracker, llvm::orc::ThreadSafeModule(std::move(module), std::move(ctx)))) {
+    *why = "LLVM did not take the tape: " + error_text(std::move(err));
+    *tracker = nullptr;
+    return 0;
+  }
+  auto sym = g_jit->lookup(name);
+  if (!sym) {
+    *why = "LLVM did not compile the tape: " + error_text(sym.takeError());
+    llvm::consumeError((*tracker)->remove());
+    *tracker = nullptr;
+    return 0;
+  }
+  return sym->getAddress();
+}
+
+}  // namespace
+
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why, bool with_slots) {
   const auto t0 = std::chrono::steady_clock::now();
+  std::string reason;
   auto fail = [&](std::string msg) -> std::unique_ptr<JitKernel> {
     if (why) *why = std::move(msg);
     return nullptr;
   };
   if (tape.code.empty()) return fail("the tape is empty");
-  std::lock_guard<std::mutex> lock(g_mutex);
-  start_llvm();
-  if (!g_init_ok) return fail(g_jit_error);
-
-  auto ctx = std::make_unique<llvm::LLVMContext>();
-  auto module = std::make_unique<llvm::Module>("sdfray_tape", *ctx);
-  module->setDataLayout(g_jit->getDataLayout());
-  module->setTargetTriple(g_jit->getTargetTriple().str());
-  const std::string name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
-  {
-    Emitter e(*ctx, *module);
-    e.emit(tape, name, false);
-  }
-  {
-    Emitter e(*ctx, *module);
-    e.emit(tape, name + "_slots", true);
-  }
-  std::string verify;
-  llvm::raw_string_ostream os(verify);
-  if (llvm::verifyModule(*module, &os)) return fail("the compiled tape is malformed: " + os.str());
-  llvm::orc::ResourceTrackerSP tracker = g_jit->getMainJITDylib().createResourceTracker();
-  if (auto err = g_jit->addIRModule(tracker, llvm::orc::ThreadSafeModule(std::move(module), std::move(ctx))))
-    return fail("LLVM did not take the tape: " + error_text(std::move(err)));
-  auto sym = g_jit->lookup(name);
-  if (!sym) {
-    llvm::consumeError(tracker->remove());
-    return fail("LLVM did not compile the tape: " + error_text(sym.takeError()));
-  }
-  auto sym_slots = g_jit->lookup(name + "_slots");
-  if (!sym_slots) {
-    llvm::consumeError(tracker->remove());
-    return fail("LLVM did not compile the tape: " + error_text(sym_slots.takeError()));
-  }
-
   std::unique_ptr<JitKernel> k(new JitKernel());
-  k->impl_ = std::make_unique<Impl>();
-  k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(sym->getAddress()));
-  k->fn_slots_ = reinterpret_cast<FnSlots>(static_cast<uintptr_t>(sym_slots->getAddress()));
-  k->impl_->tracker = std::move(tracker);
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    start_llvm();
+    if (!g_init_ok) return fail(g_jit_error);
+    k->impl_ = std::make_unique<Impl>();
+    k->impl_->name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
+    const uint64_t f = add_function(tape, k->impl_->name, false, &k->impl_->tracker, &reason);
+    if (!f) return fail(reason);
+    k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(f));
+  }
+  if (with_slots && !k->add_slots(tape)) return nullptr;
   k->seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return k;
+}
+
+bool JitKernel::add_slots(const Tape& tape) {
+  if (has_slots()) return true;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lock(g_mutex);
+  std::string reason;
+  const uint64_t f = add_function(tape, impl_->name + "_slots", true, &impl_->slots_tracker, &reason);
+  if (!f) return false;
+  fn_slots_.store(reinterpret_cast<FnSlots>(static_cast<uintptr_t>(f)), std::memory_order_release);
+  seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return true;
 }
 
 #else  // !SDFRAY_HAVE_LLVM
@@ -375,10 +401,11 @@ JitKernel::~JitKernel() = default;
 bool jit_built() { return false; }
 void jit_warm_up() {}
 
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why) {
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool) {
   if (why) *why = "this build has no compiled evaluator (LLVM was not found when it was configured)";
   return nullptr;
 }
+bool JitKernel::add_slots(const Tape&) { return false; }
 
 #endif
 

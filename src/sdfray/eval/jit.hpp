@@ -10,6 +10,7 @@
 // the interpreter then runs the tape.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,8 +22,13 @@ namespace sdfray {
 class JitKernel {
  public:
   static constexpr int kBlock = 16;  // lanes per vector
-  // The tape compiled, or null with the reason in *why.
-  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr);
+  // The tape compiled, or null with the reason in *why. Without `with_slots`, the second
+  // entry (run_slots) is left for add_slots().
+  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr, bool with_slots = true);
+  // Compiles the second entry of a kernel compiled without it (`tape` the same tape), while
+  // other threads may be running the first. Returns whether run_slots() may now be called.
+  bool add_slots(const Tape& tape);
+  bool has_slots() const { return fn_slots_.load(std::memory_order_acquire) != nullptr; }
   ~JitKernel();
   JitKernel(const JitKernel&) = delete;
   JitKernel& operator=(const JitKernel&) = delete;
@@ -41,7 +47,7 @@ class JitKernel {
                  int64_t stride) const {
     for (int b = 0; b < blocks; ++b) {
       const int o = b * kBlock;
-      fn_slots_(x + o, y + o, z + o, out + o, 1, slots + o, stride);
+      fn_slots_.load(std::memory_order_relaxed)(x + o, y + o, z + o, out + o, 1, slots + o, stride);
     }
   }
   double compile_seconds() const { return seconds_; }
@@ -53,7 +59,7 @@ class JitKernel {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   Fn fn_ = nullptr;
-  FnSlots fn_slots_ = nullptr;
+  std::atomic<FnSlots> fn_slots_{nullptr};
   double seconds_ = 0;
 };
 

@@ -1141,8 +1141,11 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   auto work = [&](int id) {
     Worker& w = *workers[id];
     if (id == 0 && compiling) {
-      kernel = JitKernel::compile(tape, &jit_missing);
+      // The evaluating entry first; the one for materials at hits after it is out (until
+      // then the interpreter follows the materials).
+      kernel = JitKernel::compile(tape, &jit_missing, false);
       compiled.store(kernel.get(), std::memory_order_release);
+      if (kernel) kernel->add_slots(tape);
     }
     const JitKernel* mine = nullptr;
     for (int t; (t = next.fetch_add(1)) < tiles;) {
