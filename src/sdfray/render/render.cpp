@@ -259,7 +259,7 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     out[k] = MarchResult{};
   }
   const float relax = s.relaxation, eps = s.epsilon, softness = s.shadow_softness;
-  const bool abs_hit = s.hit == HitTest::Abs, soft = penumbra != nullptr;
+  const bool abs_hit = s.hit == HitTest::Abs, soft = penumbra != nullptr, over_relaxed = omega0 > 1.f;
   constexpr int32_t kLive = 0, kHit = 1 + static_cast<int32_t>(Termination::Hit),
                     kFar = 1 + static_cast<int32_t>(Termination::MaxDistance),
                     kSpent = 1 + static_cast<int32_t>(Termination::MaxSteps);
@@ -274,12 +274,16 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
     // Every load unconditional and the tests combined bitwise, so that the loop has no
     // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
-    auto update = [&](auto soft_c) {
-      constexpr bool kSoft = decltype(soft_c)::value;
+    // `kOver`: over-relaxed steps (omega > 1) that may overshoot; without them every lane's
+    // omega stays omega0 and the last step and value are not needed, so the loop is shorter.
+    auto update = [&](auto soft_c, auto over_c) {
+      constexpr bool kSoft = decltype(soft_c)::value, kOver = decltype(over_c)::value;
       for (int k = 0; k < count; ++k) {
-        const float fk = f[k], lfk = lf[k], lsk = ls[k], tk = t[k], om = omega[k];
+        const float fk = f[k], tk = t[k];
+        const float om = kOver ? omega[k] : omega0;
+        const float lfk = kOver ? lf[k] : 0.f, lsk = kOver ? ls[k] : 0.f;
         // An over-relaxed step that overshot: back to the last point, a plain step from there.
-        const bool over = (om > 1.f) & (std::fabs(fk) + std::fabs(lfk) < lsk);
+        const bool over = kOver && ((om > 1.f) & (std::fabs(fk) + std::fabs(lfk) < lsk));
         const bool near = (abs_hit & (std::fabs(fk) < eps)) | (!abs_hit & (fk < eps));
         const bool hit = !over & near;
         if constexpr (kSoft) {
@@ -298,13 +302,20 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
         const int32_t far_or = (!over & (tn >= tm[k])) ? kFar : out_of_steps;
         state[k] = hit ? kHit : far_or;
         t[k] = hit ? tk : tn;
-        ls[k] = step;
-        lf[k] = over ? lfk : fk;
-        omega[k] = over ? 1.f : om;
+        if constexpr (kOver) {
+          ls[k] = step;
+          lf[k] = over ? lfk : fk;
+          omega[k] = over ? 1.f : om;
+        }
       }
     };
-    if (soft) update(std::true_type{});
-    else update(std::false_type{});
+    if (soft) {
+      if (over_relaxed) update(std::true_type{}, std::true_type{});
+      else update(std::true_type{}, std::false_type{});
+    } else {
+      if (over_relaxed) update(std::false_type{}, std::true_type{});
+      else update(std::false_type{}, std::false_type{});
+    }
     // The rays that ended in this round, found eight lanes at a time.
     int left = 0;
     for (int k = 0; k < count; ++k) {
