@@ -617,6 +617,10 @@ constexpr size_t kPruneFrom3D = 1024;
 // about 0.1 ms an instruction; running compiled saves about as much per instruction for every
 // 250,000 pixels (measured on the thesis scene and on unions of spheres).
 constexpr double kJitFrom = 262144.0;
+// The compiled code's second entry (materials at hits) from this many pixels x samples:
+// below, the interpreter follows the hits' materials for less than compiling it costs (the
+// thesis scene at 1280 x 720: 197 ms without it, 213 with it, on 2 threads).
+constexpr double kJitSlotsFrom = 4194304.0;
 
 struct Worker {
   const Scene& scene;
@@ -1152,11 +1156,11 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   auto work = [&](int id) {
     Worker& w = *workers[id];
     if (id == 0 && compiling) {
-      // The evaluating entry first; the one for materials at hits after it is out (until
-      // then the interpreter follows the materials).
+      // The evaluating entry first; the one for materials at hits, for large renders, after
+      // it is out (until then, or without it, the interpreter follows the materials).
       kernel = JitKernel::compile(tape, &jit_missing, false);
       compiled.store(kernel.get(), std::memory_order_release);
-      if (kernel) kernel->add_slots(tape);
+      if (kernel && (jit_work >= kJitSlotsFrom || opts.jit == RenderOptions::Jit::On)) kernel->add_slots(tape);
     }
     const JitKernel* mine = nullptr;
     for (int t; (t = next.fetch_add(1)) < tiles;) {
