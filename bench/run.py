@@ -82,14 +82,17 @@ def row_thesis(runs, tmp, native, glsl):
     thesis = os.path.join(SHARED, "bench", "thesis")
     scene = os.path.join(thesis, "thesis.sdfr")
     frag = os.path.join(thesis, "thesis.frag")
-    t_sdf, t_nat, t_glsl, t_sdf1 = [], [], [], []
+    t_sdf, t_cold, t_nat, t_glsl, t_sdf1 = [], [], [], [], []
     env = dict(os.environ, LP_NUM_THREADS="2")
     stats = rss = rss_nat = rss_glsl = None
     for _ in range(runs):
-        ms, stats, rss = sdfray_render(scene, f"{tmp}/sdfray.ppm", ["--threads", "2"])
-        t_sdf.append(ms)
-        ms1, _, _ = sdfray_render(scene, f"{tmp}/sdfray1.ppm", ["--threads", "1"])
-        t_sdf1.append(ms1)
+        # Five frames in one process, timed as the GLSL baseline times its draws: the median
+        # after a first one (which compiles, as its first draw compiles the shader).
+        ms, stats, rss = sdfray_render(scene, f"{tmp}/sdfray.ppm", ["--threads", "2", "--frames", "5"])
+        t_cold.append(ms)
+        t_sdf.append(stats["median_frame_seconds"] * 1000.0)
+        _, j1, _ = sdfray_render(scene, f"{tmp}/sdfray1.ppm", ["--threads", "1", "--frames", "5"])
+        t_sdf1.append(j1["median_frame_seconds"] * 1000.0)
         out, rss_nat = timed([native, "1280", "720", "2", f"{tmp}/native.ppm"])
         t_nat.append(float(out.split()[-1]))
         r = subprocess.run(["/usr/bin/time", "-f", "%M", glsl, frag, "1280", "720", "5", f"{tmp}/glsl.ppm"],
@@ -102,17 +105,20 @@ def row_thesis(runs, tmp, native, glsl):
     mean_g, off_g = compare(f"{tmp}/sdfray.ppm", f"{tmp}/glsl.ppm")
     ok = mean_n <= 0.05 and off_n <= 0.001 and mean_g <= 0.05 and off_g <= 0.001
     same_bytes = open(f"{tmp}/sdfray.ppm", "rb").read() == open(f"{tmp}/sdfray1.ppm", "rb").read()
-    m_sdf, m_nat, m_glsl, m_sdf1 = (statistics.median(x) for x in (t_sdf, t_nat, t_glsl, t_sdf1))
+    m_sdf, m_cold, m_nat, m_glsl, m_sdf1 = (statistics.median(x) for x in (t_sdf, t_cold, t_nat, t_glsl, t_sdf1))
     steps = f"{stats['mean_steps_primary']:.1f} / {stats['mean_steps_shadow']:.1f}"
     rows = [
-        ("thesis 1280x720, sdfray, 2 threads", f"{m_sdf:.0f}", steps, f"{rss:.0f}",
+        ("thesis 1280x720, sdfray, 2 threads (median frame after the first, as the GLSL draws)", f"{m_sdf:.0f}",
+         steps, f"{rss:.0f}",
          f"image vs native: mean {mean_n:.4f}, >2: {100*off_n:.3f} %; vs GLSL: mean {mean_g:.4f}, >2: {100*off_g:.3f} %"
          + ("" if ok else "  **MISMATCH**")),
+        ("thesis, sdfray, 2 threads, first frame (compiling the tape)", f"{m_cold:.0f}", steps, "",
+         f"vs the scalar port {m_nat / m_cold:.2f}x, vs llvmpipe {m_glsl / m_cold:.2f}x"),
         ("thesis, scalar C++ port (native_thesis), 2 threads", f"{m_nat:.0f}", "", f"{rss_nat:.0f}",
          f"sdfray is {m_nat / m_sdf:.2f}x faster (target 6x)"),
-        ("thesis, GLSL on llvmpipe, 2 threads", f"{m_glsl:.0f}", "", f"{rss_glsl:.0f}",
+        ("thesis, GLSL on llvmpipe, 2 threads (median of 5 draws after one)", f"{m_glsl:.0f}", "", f"{rss_glsl:.0f}",
          f"sdfray is {m_glsl / m_sdf:.2f}x faster (target 1x)"),
-        ("thesis, sdfray, 1 thread", f"{m_sdf1:.0f}", steps, "",
+        ("thesis, sdfray, 1 thread (median frame after the first)", f"{m_sdf1:.0f}", steps, "",
          f"2 threads {m_sdf1 / m_sdf:.2f}x faster than 1 (target 1.8x); same bytes: {same_bytes}"),
     ]
     return rows

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -25,6 +26,7 @@ struct RenderCliOptions {
   std::string scene, output = "out.png", pixel;
   std::optional<int> width, height, samples;
   int threads = 0;
+  int frames = 1;
   std::optional<float> time;
   std::vector<std::string> sets, aovs;
   bool stats = false, json = false, quiet = false, no_prune = false, prune = false, no_jit = false, jit = false;
@@ -165,6 +167,26 @@ int run_render(const RenderCliOptions& o) {
     d.exit_code = kExitNoInput;
     return report(d);
   }
+  // --frames: the same render again in this process (what persists, the compiled tape, is
+  // reused); each frame must give the first frame's bytes.
+  std::vector<double> frame_seconds{res.stats.seconds};
+  for (int f = 1; f < o.frames; ++f) {
+    RenderResult again = render_tape(scene, tape, field.relaxation, ro);
+    frame_seconds.push_back(again.stats.seconds);
+    if (again.image.rgb != res.image.rgb) {
+      Diagnostic d;
+      d.file = scene.source_name;
+      d.message = fmt::format("--frames: frame {} differs from frame 1 (the renderer is not deterministic here)", f + 1);
+      d.exit_code = kExitInternal;
+      return report(d);
+    }
+  }
+  double median_seconds = frame_seconds[0];
+  if (frame_seconds.size() > 1) {
+    std::vector<double> rest(frame_seconds.begin() + 1, frame_seconds.end());
+    std::sort(rest.begin(), rest.end());
+    median_seconds = rest.size() % 2 ? rest[rest.size() / 2] : 0.5 * (rest[rest.size() / 2 - 1] + rest[rest.size() / 2]);
+  }
   auto cant_write = [&](const std::string& message) {
     Diagnostic d;
     d.message = message;
@@ -200,6 +222,9 @@ int run_render(const RenderCliOptions& o) {
     j["samples"] = scene.render.samples;
     j["threads"] = st.threads;
     j["seconds"] = st.seconds;
+    j["frames"] = o.frames;
+    j["frame_seconds"] = frame_seconds;
+    j["median_frame_seconds"] = median_seconds;
     j["primary_rays"] = st.primary_rays;
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;
@@ -224,6 +249,9 @@ int run_render(const RenderCliOptions& o) {
   } else if (o.stats) {
     std::string s;
     s += fmt::format("time      {:.3f} s ({} thread{})\n", st.seconds, st.threads, st.threads == 1 ? "" : "s");
+    if (o.frames > 1)
+      s += fmt::format("frames    {}: the first {:.3f} s, the median of the rest {:.3f} s{}; the same bytes\n", o.frames,
+                       frame_seconds[0], median_seconds, st.jit ? " (the compiled tape reused)" : "");
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());
@@ -281,6 +309,10 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_option("--height", o->height, "Image height in pixels");
   app.add_option("--samples", o->samples, "Samples per pixel (a square number: 1, 4, 9, ...)");
   app.add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
+  app.add_option("--frames", o->frames,
+                 "Render N times in one process (for timing: the compiled tape is reused, and every frame must "
+                 "give the same bytes); --json and --stats report the median frame after the first")
+      ->check(CLI::Range(1, 1000));
   app.add_option("--time", o->time, "The value of `t` (seconds)");
   app.add_option("--set", o->sets, "Override a render/camera/view setting: key=value (repeatable)");
   app.add_option("--pixel", o->pixel, "Trace one pixel X,Y and print every step");

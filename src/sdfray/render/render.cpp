@@ -2,13 +2,14 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
-#include <cstring>
 #include <bit>
+#include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <thread>
 #include <type_traits>
@@ -622,6 +623,29 @@ constexpr double kJitFrom = 262144.0;
 // thesis scene at 1280 x 720: 197 ms without it, 213 with it, on 2 threads).
 constexpr double kJitSlotsFrom = 4194304.0;
 
+// The last tape compiled, kept for the process: rendering the same tape again (frame after
+// frame, `render --frames`) takes its code up at once. Never destroyed, so that no kernel
+// outlives the JIT at exit.
+struct KernelCache {
+  std::mutex m;
+  Tape tape;
+  std::shared_ptr<JitKernel> kernel;
+};
+KernelCache& kernel_cache() {
+  static KernelCache* c = new KernelCache;
+  return *c;
+}
+bool same_tape(const Tape& a, const Tape& b) {
+  if (a.dim != b.dim || a.code.size() != b.code.size()) return false;
+  for (size_t i = 0; i < a.code.size(); ++i) {
+    const Instr &x = a.code[i], &y = b.code[i];
+    if (x.op != y.op || x.a != y.a || x.b != y.b || x.c != y.c ||
+        std::bit_cast<uint32_t>(x.imm) != std::bit_cast<uint32_t>(y.imm))
+      return false;
+  }
+  return true;
+}
+
 struct Worker {
   const Scene& scene;
   const Tape& tape;
@@ -1132,7 +1156,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   // The whole tape as machine code, shared by the workers (the cells' tapes are interpreted).
   // The first worker compiles it while the others start on tiles with the interpreter (the
   // same floats, bit for bit), and each takes the compiled code up at its next tile.
-  std::unique_ptr<JitKernel> kernel;
+  std::shared_ptr<JitKernel> kernel;
+  bool reused = false;
   std::string jit_missing;
   const double jit_work = static_cast<double>(s.width) * s.height * s.samples;
   // With a spatial index the whole tape serves only points outside its region: not compiled
@@ -1153,14 +1178,32 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (spatial && cull)
     for (auto& w : workers) w->batch.set_cull(&*cull);
   std::atomic<const JitKernel*> compiled{nullptr};
+  if (compiling) {
+    KernelCache& cache = kernel_cache();
+    std::lock_guard<std::mutex> lock(cache.m);
+    if (cache.kernel && same_tape(cache.tape, tape)) {
+      kernel = cache.kernel;
+      reused = true;
+      compiled.store(kernel.get(), std::memory_order_release);
+    }
+  }
+  const bool want_slots = jit_work >= kJitSlotsFrom || opts.jit == RenderOptions::Jit::On;
   auto work = [&](int id) {
     Worker& w = *workers[id];
-    if (id == 0 && compiling) {
+    if (id == 0 && compiling && !reused) {
       // The evaluating entry first; the one for materials at hits, for large renders, after
       // it is out (until then, or without it, the interpreter follows the materials).
       kernel = JitKernel::compile(tape, &jit_missing, false);
       compiled.store(kernel.get(), std::memory_order_release);
-      if (kernel && (jit_work >= kJitSlotsFrom || opts.jit == RenderOptions::Jit::On)) kernel->add_slots(tape);
+      if (kernel && want_slots) kernel->add_slots(tape);
+      if (kernel) {
+        KernelCache& cache = kernel_cache();
+        std::lock_guard<std::mutex> lock(cache.m);
+        cache.tape = tape;
+        cache.kernel = kernel;
+      }
+    } else if (id == 0 && reused && want_slots) {
+      kernel->add_slots(tape);
     }
     const JitKernel* mine = nullptr;
     for (int t; (t = next.fetch_add(1)) < tiles;) {
@@ -1192,7 +1235,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.prune = spatial->stats();
   }
   st.jit = kernel != nullptr;
-  st.jit_seconds = kernel ? kernel->compile_seconds() : 0.0;
+  st.jit_reused = reused;
+  st.jit_seconds = kernel && !reused ? kernel->compile_seconds() : 0.0;
   st.jit_missing = jit_missing;
   st.threads = threads;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

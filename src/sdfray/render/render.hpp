@@ -76,6 +76,7 @@ struct RenderStats {
   // The compiled evaluator: whether the whole tape ran as machine code, the time compiling it
   // took (within `seconds`), and why not when it was asked for and is missing.
   bool jit = false;
+  bool jit_reused = false;  // the code compiled for the same tape by an earlier render
   double jit_seconds = 0;
   std::string jit_missing;
 };
