@@ -3,8 +3,11 @@
 // exact gradient; thread-count determinism; the CLI's errors and exit codes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include "sdfray/eval/gradient.hpp"
@@ -220,6 +223,7 @@ TEST(Render, SameBytesForAnyThreadCount) {
 // The compiled tape (eval/jit.hpp) renders the interpreter's bytes: hard and soft shadows,
 // over-relaxed and plain marching, a twist (sin and cos), materials, 1 and 2 threads.
 TEST(Render, CompiledTapeRendersTheSameBytes) {
+  bool compiled_before = false;
   for (const char* mode : {R"(shadows: "hard")", R"(shadows: "soft", march: "overrelaxed", hit: "positive")"}) {
     Scene s = must_load(std::string("render { width: 96, height: 64, ") + mode + R"( }
       camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
@@ -238,12 +242,36 @@ TEST(Render, CompiledTapeRendersTheSameBytes) {
         o.jit = jit;
         RenderResult r = render(s, o);
         EXPECT_EQ(r.stats.jit, jit == RenderOptions::Jit::On && jit_built()) << r.stats.jit_missing;
+        // Every compiled render after the first takes up its code (the modes differ in their
+        // settings, not in their tapes).
+        EXPECT_EQ(r.stats.jit_reused, r.stats.jit && compiled_before) << mode;
+        compiled_before = compiled_before || r.stats.jit;
         ASSERT_FALSE(r.image.rgb.empty());
         EXPECT_GT(r.stats.reasons[0], 1000u);  // rays hit something
         if (ref.empty()) ref = r.image.rgb;
         else EXPECT_EQ(r.image.rgb, ref) << mode << ", jit " << (jit == RenderOptions::Jit::On) << ", " << threads;
       }
   }
+}
+
+// A render large enough to be compiled but under 4 Mi samples compiles the evaluating entry
+// alone; the materials at hits are followed through the interpreter: the same bytes.
+TEST(Render, CompiledWithoutTheMaterialsEntryRendersTheSameBytes) {
+  Scene s = must_load(R"(render { width: 512, height: 512 }
+    camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
+    light { position: [3, 5, -2] }
+    material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
+    material blue { color: [0.2, 0.3, 0.9] }
+    scene = plane([0, 1, 0], 0).material(blue) | sphere(0.5).translate([0.3, 0.5, 0]).material(red)
+          | smooth_union(box([0.3, 0.3, 0.3]), sphere(0.35).translate([0, 0.3, 0]).material(red), 0.2)
+              .translate([-1, 0.3, 0.5]);)");
+  RenderOptions off;
+  off.jit = RenderOptions::Jit::Off;
+  RenderResult ref = render(s, off);
+  RenderResult r = render(s, {});  // Auto: 262,144 samples, the threshold for compiling
+  EXPECT_EQ(r.stats.jit, jit_built()) << r.stats.jit_missing;
+  EXPECT_GT(r.stats.reasons[0], 50000u);
+  EXPECT_EQ(r.image.rgb, ref.image.rgb);
 }
 
 TEST(Render, AntiAliasingAveragesAStratifiedGrid) {
@@ -323,6 +351,39 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   EXPECT_FALSE(std::filesystem::exists(dir / "h.png"));
   for (auto& e : std::filesystem::directory_iterator(dir))
     EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+// --frames N renders N times in one process: the same bytes as one render, the frames' times
+// in the JSON, and a range check.
+TEST(RenderCli, FramesRepeatTheRender) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  std::filesystem::create_directories(dir);
+  auto bytes = [](const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
+  const std::string base = cli() + " render " + scene + " --width 48 --height 27 --quiet --jit ";
+  auto one = test::run(base + "-o " + (dir / "f1.ppm").string());
+  ASSERT_EQ(one.status, 0) << one.out;
+  auto three = test::run(base + "--frames 3 --json -o " + (dir / "f3.ppm").string());
+  ASSERT_EQ(three.status, 0) << three.out;
+  EXPECT_NE(three.out.find("\"frames\": 3"), std::string::npos) << three.out;
+  EXPECT_NE(three.out.find("\"median_frame_seconds\""), std::string::npos) << three.out;
+  const size_t at = three.out.find("\"frame_seconds\": [");
+  ASSERT_NE(at, std::string::npos) << three.out;
+  const std::string list = three.out.substr(at, three.out.find(']', at) - at);
+  EXPECT_EQ(std::count(list.begin(), list.end(), ','), 2) << list;
+  const std::string b1 = bytes(dir / "f1.ppm");
+  EXPECT_GT(b1.size(), 48u * 27u * 3u);
+  EXPECT_EQ(b1, bytes(dir / "f3.ppm"));
+  auto stats = test::run(base + "--frames 2 --stats -o " + (dir / "f2.ppm").string());
+  ASSERT_EQ(stats.status, 0) << stats.out;
+  EXPECT_NE(stats.out.find("frames    2: the first "), std::string::npos) << stats.out;
+  auto zero = test::run(base + "--frames 0 -o " + (dir / "f0.ppm").string());
+  EXPECT_EQ(zero.status, 64) << zero.out;
+  EXPECT_NE(zero.out.find("--frames: Value 0 not in range 1 to 1000"), std::string::npos) << zero.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "f0.ppm"));
 }
 
 // --stats says whether the tape ran compiled, and why not.
