@@ -202,11 +202,17 @@ def row_models(runs, tmp):
         t_n.append(ms)
     same = open(f"{tmp}/m.ppm", "rb").read() == open(f"{tmp}/mn.ppm", "rb").read()
     mp, mn = statistics.median(t_p), statistics.median(t_n)
-    steps = f"{jn['mean_steps_primary']:.1f} / {jn['mean_steps_shadow']:.1f}"
-    rows.append(("molecule.json 1280x720, --prune, 2 threads", f"{mp:.0f}", steps, f"{rss_p:.0f}",
+    # Rays cross the index's empty cells in one jump each, so they reach the surface at other
+    # points within epsilon of it than plain steps do: the images are compared, not the bytes.
+    mean_m, off_m = compare(f"{tmp}/m.ppm", f"{tmp}/mn.ppm")
+    steps_p = f"{jp['mean_steps_primary']:.1f} / {jp['mean_steps_shadow']:.1f}"
+    steps_n = f"{jn['mean_steps_primary']:.1f} / {jn['mean_steps_shadow']:.1f}"
+    hits = f"hits {100 * jp['reasons']['hit']:.2f} % vs {100 * jn['reasons']['hit']:.2f} %"
+    rows.append(("molecule.json 1280x720, --prune, 2 threads", f"{mp:.0f}", steps_p, f"{rss_p:.0f}",
                  f"index built in {jp['prune']['build_seconds'] * 1000:.0f} ms, {jp['mean_tape_per_eval']:.0f} "
-                 f"instructions per evaluation (tape {jp['tape_size']}); same bytes as --no-prune: {same}"))
-    rows.append(("molecule.json, --no-prune", f"{mn:.0f}", steps, f"{rss_n:.0f}",
+                 f"instructions per evaluation (tape {jp['tape_size']}); image vs --no-prune: mean {mean_m:.4f}, "
+                 f">2: {100 * off_m:.2f} %, {hits}; same bytes: {same}"))
+    rows.append(("molecule.json, --no-prune", f"{mn:.0f}", steps_n, f"{rss_n:.0f}",
                  f"--prune is {mn / mp:.2f}x faster (target 50x)"))
     return rows
 
