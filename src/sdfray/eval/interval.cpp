@@ -530,6 +530,31 @@ float smooth_ceiling(float C, const Interval& B, double k) {
   return float_up(x + (std::fabs(x) + k) * 0x1p-18);
 }
 
+// A smooth minimum's part of drop_irrelevant, its ceiling C: its choice decided further (*ch)
+// and the ceilings it passes to its arguments, raise(0, 1 or 2 for a, b or the blend k, c).
+template <class Raise>
+void smooth_min_ceilings(float C, const Interval& A, const Interval& B, const Interval& K, uint8_t* ch, Raise raise) {
+  raise(2, kInf);
+  if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
+    if (*ch != kSecond) raise(0, kInf);
+    if (*ch != kFirst) raise(1, kInf);
+    return;
+  }
+  const double k = K.hi;
+  if (*ch == kBoth && C < kInf) {
+    // A side at or above C + k everywhere: where the value is below C, the blend is off and
+    // the other side is the value.
+    if (!B.maybe_nan && double(B.lo) >= above(C, k)) *ch = kFirst;
+    else if (!A.maybe_nan && double(A.lo) >= above(C, k)) *ch = kSecond;
+  }
+  if (*ch == kFirst) raise(0, C);
+  else if (*ch == kSecond) raise(1, C);
+  else {
+    raise(0, smooth_ceiling(C, B, k));
+    raise(1, smooth_ceiling(C, A, k));
+  }
+}
+
 }  // namespace
 
 void IntervalEvaluator::drop_irrelevant() {
@@ -582,29 +607,10 @@ void IntervalEvaluator::drop_irrelevant() {
         }
         break;
       }
-      case Op::SmoothMin: {
-        const Interval &A = slots_[in.a], &B = slots_[in.b], &K = slots_[in.c];
-        raise(in.c, kInf);
-        if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
-          if (ch != kSecond) raise(in.a, kInf);
-          if (ch != kFirst) raise(in.b, kInf);
-          break;
-        }
-        const double k = K.hi;
-        if (ch == kBoth && C < kInf) {
-          // A side at or above C + k everywhere: where the value is below C, the blend is off
-          // and the other side is the value.
-          if (!B.maybe_nan && double(B.lo) >= above(C, k)) ch = kFirst;
-          else if (!A.maybe_nan && double(A.lo) >= above(C, k)) ch = kSecond;
-        }
-        if (ch == kFirst) raise(in.a, C);
-        else if (ch == kSecond) raise(in.b, C);
-        else {
-          raise(in.a, smooth_ceiling(C, B, k));
-          raise(in.b, smooth_ceiling(C, A, k));
-        }
+      case Op::SmoothMin:
+        smooth_min_ceilings(C, slots_[in.a], slots_[in.b], slots_[in.c], &ch,
+                            [&](int arg, float c) { raise(arg == 0 ? in.a : arg == 1 ? in.b : in.c, c); });
         break;
-      }
       case Op::Max:
         // max(a, b) >= C wherever either side is.
         if (ch != kSecond) raise(in.a, C);
@@ -727,6 +733,110 @@ inline unsigned lane_bits(v8i m) {
 #endif
 }
 
+
+// std::nextafter(x, +inf) for x not NaN, lane by lane.
+inline v8f vup(v8f x) {
+  const v8i bits = reinterpret_cast<v8i>(x);
+  const v8i zero = x == splat(0.f), top = x == splat(kInf);
+  const v8i next = pick(x > splat(0.f), bits + 1, bits - 1);
+  return reinterpret_cast<v8f>(pick(top, bits, pick(zero, v8i{} + 1, next)));
+}
+// std::nextafter(x, -inf) lane by lane (NaN stays NaN).
+inline v8f vdown(v8f x) {
+  const v8i bits = reinterpret_cast<v8i>(x);
+  const v8i keep = isnan(x) | (x == splat(-kInf));
+  const v8i next = pick(x > splat(0.f), bits - 1, bits + 1);
+  const v8i zero = x == splat(0.f);
+  return reinterpret_cast<v8f>(
+      pick(keep, bits, pick(zero, reinterpret_cast<v8i>(splat(-std::numeric_limits<float>::denorm_min())), next)));
+}
+
+typedef double v4d __attribute__((vector_size(32)));
+typedef float v4f __attribute__((vector_size(16)));
+typedef int64_t v4l __attribute__((vector_size(32)));
+typedef int32_t v4i __attribute__((vector_size(16)));
+
+// Eight lanes of doubles, as two halves.
+struct v8d {
+  v4d h[2];
+};
+inline v8d widen(v8f x) {
+  v4f a, b;
+  std::memcpy(&a, &x, 16);
+  std::memcpy(&b, reinterpret_cast<const char*>(&x) + 16, 16);
+  return {{__builtin_convertvector(a, v4d), __builtin_convertvector(b, v4d)}};
+}
+inline v4d dpick(v4l m, v4d a, v4d b) {
+  return reinterpret_cast<v4d>((reinterpret_cast<v4l>(a) & m) | (reinterpret_cast<v4l>(b) & ~m));
+}
+inline v4d dabs(v4d a) { return reinterpret_cast<v4d>(reinterpret_cast<v4l>(a) & 0x7fffffffffffffffll); }
+// smooth_exact, lane by lane.
+inline v4d smooth_exact4(v4d a, v4d b, v4d k) {
+  v4d x = k - dabs(a - b);
+  x = dpick(x < 0.0, v4d{} + 0.0, x);
+  const v4d h = x / k;
+  const v4d m = dpick(b < a, b, a);
+  return m - h * h * k * 0.25;
+}
+// float_down (down) or float_up (!down) of eight doubles.
+inline v8f round_to_float(const v8d& d, bool down_) {
+  alignas(32) float f[8];
+  alignas(32) int32_t past[8];
+  for (int half = 0; half < 2; ++half) {
+    const v4f r = __builtin_convertvector(d.h[half], v4f);
+    const v4d back = __builtin_convertvector(r, v4d);
+    const v4i m = __builtin_convertvector(down_ ? back > d.h[half] : back < d.h[half], v4i);
+    std::memcpy(f + 4 * half, &r, 16);
+    std::memcpy(past + 4 * half, &m, 16);
+  }
+  const v8f r = load(f);
+  return pick(load(past), down_ ? vdown(r) : vup(r), r);
+}
+
+// smooth_min_iv over eight lanes: the same arithmetic (the corners in double), bounds bit
+// for bit.
+void smooth_min_lanes(v8f al, v8f ah, v8i an, v8f bl, v8f bh, v8i bn, v8f kl, v8f kh, v8i kn, v8f* lo, v8f* hi,
+                      v8i* nan) {
+  const v8f inf = splat(kInf), ninf = splat(-kInf), zero = splat(0.f);
+  const v8f m_lo = vmin(al, bl), m_hi = vmin(ah, bh);
+  const v8i m_nan = an | bn;
+  const v8i sharp = kn | (kl <= zero);
+  const v8i no_blend = ~(kh > zero);
+  v8f l = vdown(m_lo - kh * splat(0.25f)), h = m_hi;
+  auto finite = [&](v8f x) { return (x == x) & (x != inf) & (x != ninf); };
+  const v8i fin = finite(al) & finite(ah) & finite(bl) & finite(bh) & finite(kh);
+  {
+    const v8d a_lo = widen(al), b_lo = widen(bl), a_hi = widen(ah), b_hi = widen(bh), k_hi = widen(kh),
+              k_lo = widen(kl), ml = widen(m_lo), mh = widen(m_hi);
+    v8d exact_lo, exact_hi;
+    alignas(32) int32_t kl_pos[8];
+    for (int q = 0; q < 2; ++q) {
+      const v4d kl_d = dpick(k_lo.h[q] < 0.0, v4d{} + 0.0, k_lo.h[q]);
+      const v4d am = dabs(ml.h[q]), bm = dabs(mh.h[q]);
+      const v4d scale = dpick(am < bm, bm, am) + k_hi.h[q];
+      const v4d slack = scale * 0x1p-20 + 4.0 * static_cast<double>(std::numeric_limits<float>::denorm_min());
+      exact_lo.h[q] = smooth_exact4(a_lo.h[q], b_lo.h[q], k_hi.h[q]) - slack;
+      exact_hi.h[q] = smooth_exact4(a_hi.h[q], b_hi.h[q], kl_d) + slack;
+      const v4i pos = __builtin_convertvector(kl_d > 0.0, v4i);
+      std::memcpy(kl_pos + 4 * q, &pos, 16);
+    }
+    const v8f l_fin = vmax(l, round_to_float(exact_lo, true));
+    const v8f h_fin = pick(load(kl_pos), vmin(h, round_to_float(exact_hi, false)), h);
+    l = pick(fin, l_fin, l);
+    h = pick(fin, h_fin, h);
+  }
+  v8i n = m_nan | (kh == inf) | ((ah == inf) & (bh == inf)) | ((al == ninf) & (bl == ninf));
+  const v8i ln = isnan(l), hn = isnan(h);
+  l = pick(ln, ninf, l);
+  h = pick(hn, inf, h);
+  n = n | ln | hn;
+  // A sharp blend (k may be <= 0 or NaN): the hull with min(a, b).
+  const v8f s_lo = pick(sharp, vmin(l, m_lo), l), s_hi = pick(sharp, vmax(h, m_hi), h);
+  const v8i s_n = pick(sharp, n | m_nan, n);
+  *lo = pick(no_blend, m_lo, s_lo);
+  *hi = pick(no_blend, m_hi, s_hi);
+  *nan = pick(no_blend, m_nan, s_n);
+}
 }  // namespace
 
 void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z, int n, Interval* out) {
@@ -898,14 +1008,24 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         store(oh, load(hi + ia));
         store(on, load(nn + ia));
         break;
-      case Op::SmoothMin:
-        for (int k = 0; k < L; ++k) {
-          const Interval a = lane(in.a, k), b = lane(in.b, k), c = lane(in.c, k);
-          const Interval r = smooth_min_iv(a, b, c);
-          ol[k] = r.lo, oh[k] = r.hi, on[k] = r.maybe_nan ? -1 : 0;
-          oc[k] = interval_choice(in.op, a, b, c);
-        }
+      case Op::SmoothMin: {
+        const v8f al = load(lo + ia), ah = load(hi + ia), bl = load(lo + ib), bh = load(hi + ib);
+        const v8f kl = load(lo + ic), kh = load(hi + ic);
+        const v8i an = load(nn + ia), bn = load(nn + ib), kn = load(nn + ic);
+        v8f l, h;
+        v8i nan;
+        smooth_min_lanes(al, ah, an, bl, bh, bn, kl, kh, kn, &l, &h, &nan);
+        store(ol, l);
+        store(oh, h);
+        store(on, nan);
+        // interval_choice: one side alone only where the blend is off everywhere.
+        const v8i open = ~(an | bn | kn) & (kh < splat(kInf));
+        const v8i off = kh <= splat(0.f);
+        const v8i first = open & (ah < bl) & (off | (bl - ah >= kh));
+        const v8i second = open & ~first & (bh < al) & (off | (al - bh >= kh));
+        store(oc, pick(first, v8i{} + int32_t{kFirst}, pick(second, v8i{} + int32_t{kSecond}, v8i{})));
         break;
+      }
       default: {
         const bool chooses = in.op == Op::Select;
         for (int k = 0; k < L; ++k) {
@@ -921,16 +1041,6 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
   }
   for (int k = 0; k < n; ++k) out[k] = len ? lane(static_cast<uint32_t>(len - 1), k) : Interval::everything();
 }
-
-namespace {
-// std::nextafter(x, +inf) for x not NaN, lane by lane.
-inline v8f vup(v8f x) {
-  const v8i bits = reinterpret_cast<v8i>(x);
-  const v8i zero = x == splat(0.f), top = x == splat(kInf);
-  const v8i next = pick(x > splat(0.f), bits + 1, bits - 1);
-  return reinterpret_cast<v8f>(pick(top, bits, pick(zero, v8i{} + 1, next)));
-}
-}  // namespace
 
 // IntervalEvaluator::drop_irrelevant for the eight lanes at once: the same ceilings and
 // choices, each lane's `live` and `ceiling` a lane of a vector (lanes that do not need an
@@ -999,30 +1109,12 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
         // Lane by lane, as the scalar pass (the smooth ceiling is worked out in double).
         for (int k = 0; k < L; ++k) {
           if (!decide[k]) continue;
-          const float Ck = C[k];
-          const Interval A = lane(in.a, k), B = lane(in.b, k), K = lane(in.c, k);
-          auto raise1 = [&](uint32_t arg, float c) {
-            float& x = cl[size_t(arg) * L + k];
-            x = std::max(x, c);
-          };
-          raise1(in.c, kInf);
           uint8_t c = static_cast<uint8_t>(chp[k]);
-          if (K.maybe_nan || !(K.lo > 0.f) || !(K.hi < kInf)) {
-            if (c != kSecond) raise1(in.a, kInf);
-            if (c != kFirst) raise1(in.b, kInf);
-            continue;
-          }
-          const double kk = K.hi;
-          if (c == kBoth && Ck < kInf) {
-            if (!B.maybe_nan && double(B.lo) >= above(Ck, kk)) c = kFirst;
-            else if (!A.maybe_nan && double(A.lo) >= above(Ck, kk)) c = kSecond;
-          }
-          if (c == kFirst) raise1(in.a, Ck);
-          else if (c == kSecond) raise1(in.b, Ck);
-          else {
-            raise1(in.a, smooth_ceiling(Ck, B, kk));
-            raise1(in.b, smooth_ceiling(Ck, A, kk));
-          }
+          const uint32_t args[3] = {in.a, in.b, in.c};
+          smooth_min_ceilings(C[k], lane(in.a, k), lane(in.b, k), lane(in.c, k), &c, [&](int arg, float v) {
+            float& x = cl[size_t(args[arg]) * L + k];
+            x = std::max(x, v);
+          });
           ch[k] = c;
         }
         break;

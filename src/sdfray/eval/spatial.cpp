@@ -24,7 +24,7 @@ bool has_choice(const Tape& t) {
 }
 
 // Equal tapes are stored once: a hash of the instructions finds the candidates, which are
-// compared field by field (Instr has padding).
+// then compared (Tape::same_as).
 uint64_t hash_of(const Tape& t) {
   uint64_t h = 0x9e3779b97f4a7c15ull ^ t.code.size();
   auto mix = [&](uint64_t v) {
@@ -37,16 +37,6 @@ uint64_t hash_of(const Tape& t) {
     mix(static_cast<uint64_t>(in.c) | (static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm)) << 32));
   }
   return h ^ (h >> 29);
-}
-bool same_code(const Tape& x, const Tape& y) {
-  if (x.code.size() != y.code.size()) return false;
-  for (size_t i = 0; i < x.code.size(); ++i) {
-    const Instr &a = x.code[i], &b = y.code[i];
-    if (a.op != b.op || a.a != b.a || a.b != b.b || a.c != b.c ||
-        std::bit_cast<uint32_t>(a.imm) != std::bit_cast<uint32_t>(b.imm))
-      return false;
-  }
-  return true;
 }
 using TapeIndex = std::unordered_multimap<uint64_t, uint32_t>;
 
@@ -153,7 +143,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     uint32_t intern(const Tape& t) {
       const uint64_t k = hash_of(t);
       for (auto [it, end] = index->equal_range(k); it != end; ++it)
-        if (same_code((*tapes)[it->second], t)) return it->second;
+        if ((*tapes)[it->second].same_as(t)) return it->second;
       stored += t.code.size();
       tapes->push_back(t);
       const uint32_t id = static_cast<uint32_t>(tapes->size() - 1);

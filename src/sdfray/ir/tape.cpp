@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <bit>
+
 namespace sdfray {
 
 std::string Tape::to_text() const {
@@ -18,6 +20,17 @@ std::string Tape::to_text() const {
     out += '\n';
   }
   return out;
+}
+
+bool Tape::same_as(const Tape& other) const {
+  if (dim != other.dim || code.size() != other.code.size()) return false;
+  for (size_t i = 0; i < code.size(); ++i) {
+    const Instr &x = code[i], &y = other.code[i];
+    if (x.op != y.op || x.a != y.a || x.b != y.b || x.c != y.c ||
+        std::bit_cast<uint32_t>(x.imm) != std::bit_cast<uint32_t>(y.imm))
+      return false;
+  }
+  return true;
 }
 
 size_t Tape::count(Op op) const {

@@ -27,6 +27,8 @@ struct Tape {
   std::string to_text() const;
   // Number of instructions of each opcode (for tests and `dump --tape` statistics).
   size_t count(Op op) const;
+  // The same dimension and instructions, field by field (immediates by their bits).
+  bool same_as(const Tape& other) const;
 };
 
 }  // namespace sdfray

@@ -635,17 +635,6 @@ KernelCache& kernel_cache() {
   static KernelCache* c = new KernelCache;
   return *c;
 }
-bool same_tape(const Tape& a, const Tape& b) {
-  if (a.dim != b.dim || a.code.size() != b.code.size()) return false;
-  for (size_t i = 0; i < a.code.size(); ++i) {
-    const Instr &x = a.code[i], &y = b.code[i];
-    if (x.op != y.op || x.a != y.a || x.b != y.b || x.c != y.c ||
-        std::bit_cast<uint32_t>(x.imm) != std::bit_cast<uint32_t>(y.imm))
-      return false;
-  }
-  return true;
-}
-
 struct Worker {
   const Scene& scene;
   const Tape& tape;
@@ -1181,7 +1170,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (compiling) {
     KernelCache& cache = kernel_cache();
     std::lock_guard<std::mutex> lock(cache.m);
-    if (cache.kernel && same_tape(cache.tape, tape)) {
+    if (cache.kernel && cache.tape.same_as(tape)) {
       kernel = cache.kernel;
       reused = true;
       compiled.store(kernel.get(), std::memory_order_release);
