@@ -1186,38 +1186,49 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
   // arguments renumbered.
   // Each lane's instructions go to its part of emit_ (grown once, never cleared), then to its
   // tape in one copy.
+  // The lanes' counts and aliases are vector lanes (no lane waits on another's store); each
+  // lane's instructions go to its part of emit_ (grown once, never cleared), then to its tape
+  // in one copy.
   alias_.resize(len * L);
   if (emit_.size() < len * L) emit_.resize(len * L);
   Instr* dst[L];
   for (int k = 0; k < L; ++k) dst[k] = emit_.data() + size_t(k) * len;
-  uint32_t count[L] = {};
+  int32_t* alias = reinterpret_cast<int32_t*>(alias_.data());
+  v8i count{};
   for (uint32_t i = 0; i < len; ++i) {
-    unsigned bits = live_bits_[i];
+    const unsigned bits = live_bits_[i];
     if (!bits) continue;
     const Instr& in = code[i];
     const bool select = in.op == Op::Select;
     const bool chooser = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
     const int arity = op_arity(in.op);
-    uint32_t* al = &alias_[size_t(i) * L];
-    const int32_t* ch = &choices_[size_t(i) * L];
-    for (; bits; bits &= bits - 1) {
-      const int k = std::countr_zero(bits);
-      const int32_t c = ch[k];
-      if (chooser && c != kBoth) {
-        const uint32_t arg = c == kFirst ? (select ? in.b : in.a) : (select ? in.c : in.b);
-        al[k] = alias_[size_t(arg) * L + k];
-        continue;
-      }
-      Instr e = in;
-      e.a = arity >= 1 ? alias_[size_t(in.a) * L + k] : 0;
-      e.b = arity >= 2 ? alias_[size_t(in.b) * L + k] : 0;
-      e.c = arity >= 3 ? alias_[size_t(in.c) * L + k] : 0;
-      dst[k][count[k]] = e;
-      al[k] = count[k]++;
+    const v8i lanes = ((v8i{} + static_cast<int32_t>(bits)) & v8i{1, 2, 4, 8, 16, 32, 64, 128}) != 0;
+    const v8i aa = arity >= 1 ? load(alias + size_t(in.a) * L) : v8i{};
+    const v8i ab = arity >= 2 ? load(alias + size_t(in.b) * L) : v8i{};
+    const v8i ac = arity >= 3 ? load(alias + size_t(in.c) * L) : v8i{};
+    v8i decided{}, chosen{};
+    if (chooser) {
+      const v8i ch = load(choices_.data() + size_t(i) * L);
+      decided = ch != int32_t{kBoth};
+      chosen = pick(ch == int32_t{kFirst}, select ? ab : aa, select ? ac : ab);
     }
+    store(alias + size_t(i) * L, pick(decided, chosen, count));
+    const v8i emit = lanes & ~decided;
+    unsigned e = lane_bits(emit);
+    if (!e) continue;
+    alignas(32) int32_t at[L], xa[L], xb[L], xc[L];
+    store(at, count), store(xa, aa), store(xb, ab), store(xc, ac);
+    for (; e; e &= e - 1) {
+      const int k = std::countr_zero(e);
+      dst[k][at[k]] = Instr{in.op, static_cast<uint32_t>(xa[k]), static_cast<uint32_t>(xb[k]),
+                            static_cast<uint32_t>(xc[k]), in.imm};
+    }
+    count = count - emit;  // each emitting lane's mask is -1
   }
+  alignas(32) int32_t n_out[L];
+  store(n_out, count);
   for (int k = 0; k < L; ++k)
-    if ((wanted >> k) & 1u) outs[k]->code.assign(dst[k], dst[k] + count[k]);
+    if ((wanted >> k) & 1u) outs[k]->code.assign(dst[k], dst[k] + n_out[k]);
 }
 
 }  // namespace sdfray

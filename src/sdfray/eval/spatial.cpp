@@ -62,7 +62,7 @@ struct SpatialField::Builder {
   const Tape& full;
   TapeIndex index;
   size_t stored = 0;  // instructions in the interned tapes
-  size_t leaf_total = 0;
+  size_t leaf_total = 0, tape_leaves = 0;
   size_t cells = 0;
   Simplifier simplifier;
   IntervalEvaluator interval{full};  // one workspace: a cell's evaluation is done before its children's
@@ -72,7 +72,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
                            const Bounds* outer)
     : dim_(dim), skip_nudge_(options.skip_nudge) {
   const auto t0 = std::chrono::steady_clock::now();
-  Builder b{full, {}, 0, 0, 0, {}, IntervalEvaluator(full)};
+  Builder b{full, {}, 0, 0, 0, 0, {}, IntervalEvaluator(full)};
   tapes_.push_back(full);
   b.index.emplace(hash_of(full), 0u);
   leaves_.assign(1, Leaf{});  // index 0: outside the region, the whole tape
@@ -87,7 +87,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
-  stats_.mean_leaf_size = stats_.leaves ? static_cast<double>(b.leaf_total) / stats_.leaves : 0.0;
+  stats_.mean_leaf_size = b.tape_leaves ? static_cast<double>(b.leaf_total) / static_cast<double>(b.tape_leaves) : 0.0;
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -131,7 +131,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     std::vector<Leaf> own_leaves;
     std::vector<Tape> own_tapes;
     TapeIndex own_index;
-    size_t stored = 0, stored_limit = 0, leaf_total = 0, empty = 0;
+    size_t stored = 0, stored_limit = 0, leaf_total = 0, tape_leaves = 0, empty = 0;
     bool starved = false;  // a split was refused for the budget of stored instructions
     int depth = 0;
     void release() {
@@ -194,12 +194,17 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       box[a] = {lo - pad, hi + pad, false};
     }
   };
-  // `given`: the cell's tape, specialised with its siblings' from their parent's (a cell's
-  // children are evaluated together), and `given_r` its interval; or null: the cell is
-  // evaluated here on its own.
+  // Cells empty or wholly inside (3D) by their interval become leaves that keep a tape
+  // already stored: their own tape is never needed.
+  auto needs_no_tape = [&](const Interval& r) {
+    return !r.maybe_nan && (r.lo > options.skip_above || (dim_ == 3 && r.hi < 0.f));
+  };
+  // `given_r`: the cell's interval, evaluated with its siblings' from their parent's tape (a
+  // cell's children are evaluated together), and `given` its tape, specialised with theirs
+  // (null where needs_no_tape); or null: the cell is evaluated here on its own.
   auto build = [&](auto& self, Ctx& c, uint32_t cell_index, const uint32_t* i, int depth, int stale,
                    const Tape& parent, uint32_t* parent_id, size_t cell_limit, Tape* given,
-                   Interval given_r) -> void {
+                   const Interval* given_r) -> void {
     std::vector<Cell>& cs = *c.cells;
     const uint32_t span = 1u << (depth_max - depth);
     Interval box[3];
@@ -212,8 +217,10 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       return;
     }
     IntervalEvaluator& iv = c.iv;
-    Interval r = given_r;
-    if (!given) {
+    Interval r;
+    if (given_r) {
+      r = *given_r;
+    } else {
       iv.retarget(parent);
       r = iv.eval(box[0], box[1], box[2]);
     }
@@ -223,8 +230,11 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // The cell's tape: specialised with its siblings', or here into this level's first
     // scratch tape (capacities are reused from cell to cell; the children use the next level's).
     if (c.scratch.size() <= static_cast<size_t>(depth)) c.scratch.resize(depth + 1);
-    Tape& mine = given ? *given : c.scratch[depth][0];
-    if (!given) iv.specialise(&mine);  // the choices, the ceilings, and the simplified tape
+    Tape* own = given ? given : &c.scratch[depth][0];
+    if (!given_r) iv.specialise(own);  // the choices, the ceilings, and the simplified tape
+    // A cell evaluated with its siblings but given no tape (needs_no_tape) becomes a leaf
+    // with a tape already stored; it stands for its parent's here.
+    const Tape& mine = given_r && !given ? parent : *own;
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();
@@ -274,7 +284,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       c.empty += empty;
       cs[cell_index].value = static_cast<uint32_t>(c.leaves->size()) | sign;
       c.leaves->push_back(leaf);
-      c.leaf_total += n;
+      if (!(empty || inside)) c.leaf_total += n, ++c.tape_leaves;
       return;
     }
     const uint32_t first = static_cast<uint32_t>(cs.size());
@@ -311,7 +321,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         bx[k] = b3[0], by[k] = b3[1], bz[k] = b3[2];
       }
       batch->eval(bx, by, bz, fan, rs);
-      for (int k = 0; k < fan; ++k) kids[k] = &c.scratch[depth + 1][k];
+      for (int k = 0; k < fan; ++k) kids[k] = needs_no_tape(rs[k]) ? nullptr : &c.scratch[depth + 1][k];
       batch->specialise_all(kids);
     }
     for (int k = 0; k < fan; ++k) {
@@ -325,14 +335,14 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       const size_t left = static_cast<size_t>(fan - k);
       const size_t cells_left = cell_limit > cs.size() ? cell_limit - cs.size() : 0;
       self(self, c, first + static_cast<uint32_t>(k), ci[k], depth + 1, child_stale, *child_parent, my_id,
-           cs.size() + cells_left / left, kids[k], rs[k]);
+           cs.size() + cells_left / left, kids[k], to_tasks ? nullptr : &rs[k]);
     }
   };
   const uint32_t origin[3] = {0, 0, 0};
   uint32_t full_id = 0;
   const size_t cells_left = options.max_cells > b.cells ? options.max_cells - b.cells : 0;
   build(build, head, 0, origin, 0, 0, b.full, &full_id,
-        static_cast<size_t>(static_cast<double>(cells_left) * share) + 1, nullptr, Interval{});
+        static_cast<size_t>(static_cast<double>(cells_left) * share) + 1, nullptr, nullptr);
 
   // The subtrees, on the threads. Each first gets kOvercommit equal parts of the stored
   // instructions the head left; then what the subtrees that did not run out left is shared
@@ -360,7 +370,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         c->own_cells.resize(1);
         // A parent tape the head already stored keeps its id, marked as the field's.
         uint32_t pid = tk.parent_id == UINT32_MAX ? UINT32_MAX : tk.parent_id | kGlobalId;
-        build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells, nullptr, Interval{});
+        build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells, nullptr, nullptr);
         c->release();  // the workspaces: only the cells, leaves and tapes are merged
         done[k] = std::move(c);
       }
@@ -389,6 +399,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   stats_.depth = std::max(stats_.depth, head.depth);
   stats_.empty += head.empty;
   b.leaf_total += head.leaf_total;
+  b.tape_leaves += head.tape_leaves;
   b.stored = head.stored;
   for (size_t k = 0; k < tasks.size(); ++k) {
     Ctx& c = *done[k];
@@ -411,6 +422,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     stats_.depth = std::max(stats_.depth, c.depth);
     stats_.empty += c.empty;
     b.leaf_total += c.leaf_total;
+    b.tape_leaves += c.tape_leaves;
   }
   b.stored = head.stored;
   stats_.leaves = leaves_.size() - 1;

@@ -63,7 +63,7 @@ struct SpatialStats {
   size_t empty = 0;                          // leaves marked empty (skip_above)
   size_t blocks = 0;                        // refined top cells
   size_t full_size = 0;                     // instructions of the whole tape
-  double mean_leaf_size = 0;                // over leaves, unweighted
+  double mean_leaf_size = 0;  // instructions, over the leaves with tapes of their own (not empty or inside)
   int depth = 0;
   double seconds = 0;  // to build
   // Pruned per screen tile (render/sign_picture.hpp) rather than by this index: cells are the
