@@ -736,6 +736,64 @@ TEST(Conformance, IntervalBatchIsTheEvaluatorPerBox) {
   EXPECT_EQ(lanes, expected);
 }
 
+// Compiled with the values the interval evaluator finds never NaN over a box (min and max
+// of two such values lose their NaN check): the interpreter's floats and materials at points
+// of the box, on random scenes of unions, intersections and smooth unions (where some
+// values are flagged) and random composed tapes with awkward constants (where few are).
+TEST(Conformance, CompiledWithoutNaNChecksInsideTheirBox) {
+  if (!jit_built()) return;  // (CompiledTapesMatchTheInterpreter checks the reason)
+  std::mt19937 rng(seed(78));
+  const std::vector<float> awk = awkward_values();
+  constexpr int L = BatchEvaluator::kLanes;
+  int compared = 0, flagged = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    TapeBuilder tb;
+    SceneGen gen{rng, tb};
+    Tape t;
+    if (trial % 2 == 0) {
+      Sym f = gen.tree(4);
+      if (f.is_const()) continue;
+      t = tb.finish(f.id, 3);
+    } else {
+      t = random_tape(rng, awk, 24);
+    }
+    const float reach = std::uniform_real_distribution<float>(0.5f, 6.f)(rng);
+    IntervalEvaluator iv(t);
+    iv.eval({-reach, reach}, {-reach, reach}, {-reach, reach});
+    std::vector<uint8_t> nan_free(t.code.size());
+    for (size_t i = 0; i < t.code.size(); ++i) nan_free[i] = !iv.values()[i].maybe_nan;
+    for (size_t i = 0; i < t.code.size(); ++i)
+      flagged += (t.code[i].op == Op::Min || t.code[i].op == Op::Max) && nan_free[t.code[i].a] && nan_free[t.code[i].b];
+    std::string why;
+    std::unique_ptr<JitKernel> kernel = JitKernel::compile(t, &why, true, &nan_free);
+    ASSERT_NE(kernel, nullptr) << why;
+    EXPECT_EQ(kernel->nan_free(), nan_free);
+    BatchEvaluator interp(t), compiled(t);
+    compiled.use_kernel(kernel.get());
+    alignas(64) float x[L], y[L], z[L], a[L], b[L];
+    std::uniform_real_distribution<float> u(-reach, reach);
+    for (int i = 0; i < L; ++i) {
+      const int corner = std::uniform_int_distribution<int>(0, 9)(rng);
+      x[i] = corner == 0 ? -reach : u(rng), y[i] = corner == 1 ? reach : u(rng), z[i] = u(rng);
+    }
+    interp.eval(x, y, z, L, a);
+    compiled.eval(x, y, z, L, b);
+    MaterialSample ma[L], mb[L];
+    float c[L];
+    compiled.eval_material(x, y, z, L, c, mb);
+    interp.eval_material(x, y, z, L, a, ma);
+    for (int i = 0; i < L; ++i) {
+      ASSERT_TRUE(same(a[i], b[i])) << t.to_text() << "interpreted " << show(a[i]) << ", compiled " << show(b[i]);
+      ASSERT_TRUE(same(a[i], c[i]));
+      ASSERT_EQ(ma[i].id, mb[i].id) << t.to_text();
+      ASSERT_TRUE(same(ma[i].weight, mb[i].weight)) << t.to_text();
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 100 * L);
+  EXPECT_GT(flagged, 200);  // the scenes' min and max lost their checks
+}
+
 TEST(Conformance, SimplifyKeepsOutputAndMaterial) {
   // min(material 5 (x - 1), material 7 (x + 1)) over x in [2, 3]: the first side alone.
   TapeBuilder b;

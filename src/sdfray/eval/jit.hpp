@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "sdfray/ir/tape.hpp"
 
@@ -23,8 +24,14 @@ class JitKernel {
  public:
   static constexpr int kBlock = 16;  // lanes per vector
   // The tape compiled, or null with the reason in *why. Without `with_slots`, the second
-  // entry (run_slots) is left for add_slots().
-  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr, bool with_slots = true);
+  // entry (run_slots) is left for add_slots(). `nan_free`, when given: per instruction,
+  // whether its value is never NaN at any point the code will be run at (from the interval
+  // evaluator over a box holding them all); a min or max of two such values is compiled
+  // without its NaN check. The floats are then the same as without it at those points only.
+  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr, bool with_slots = true,
+                                            const std::vector<uint8_t>* nan_free = nullptr);
+  // The nan_free flags it was compiled with (empty: none).
+  const std::vector<uint8_t>& nan_free() const { return nan_free_; }
   // Compiles the second entry of a kernel compiled without it (`tape` the same tape), while
   // other threads may be running the first. Returns whether run_slots() may now be called.
   bool add_slots(const Tape& tape);
@@ -61,6 +68,7 @@ class JitKernel {
   Fn fn_ = nullptr;
   std::atomic<FnSlots> fn_slots_{nullptr};
   double seconds_ = 0;
+  std::vector<uint8_t> nan_free_;
 };
 
 // Whether this build has the compiled evaluator (LLVM found at configure time).
