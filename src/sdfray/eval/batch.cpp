@@ -153,6 +153,17 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }
 
+void BatchEvaluator::eval_padded(const float* __restrict x, const float* __restrict y, const float* __restrict z,
+                                 int n, float* __restrict out) {
+  if (n <= 0) return;
+  const int blocks = (n + kBlock - 1) / kBlock;
+  if (kernel_) return kernel_->run(x, y, z, out, blocks);
+  float* base = slots_.get();
+  run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, x, y, z, blocks);
+  const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
+  for (int i = 0; i < n; ++i) out[i] = r[i];
+}
+
 void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
   if (n <= 0) return;
   constexpr int L = BatchEvaluator::kLanes;

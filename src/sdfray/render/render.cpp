@@ -144,6 +144,12 @@ class PacketField {
   const Bounds* cull() const { return cull_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
+  // eval() for points padded to whole blocks of 16 (BatchEvaluator::eval_padded), out with
+  // room for them: without a spatial index, no copies.
+  void eval_padded(const float* x, const float* y, const float* z, int n, float* out) {
+    if (spatial_ || n <= 0) return run(x, y, z, n, out, nullptr);
+    full_.eval_padded(x, y, z, n, out);
+  }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     run(x, y, z, n, out, m);
   }
@@ -272,7 +278,8 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       y[k] = std::fma(dy[k], t[k], oy[k]);
       z[k] = std::fma(dz[k], t[k], oz[k]);
     }
-    be.eval(x, y, z, count, f);
+    for (int k = count; k < ((count + 15) & ~15); ++k) x[k] = x[0], y[k] = y[0], z[k] = z[0];
+    be.eval_padded(x, y, z, count, f);
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
     // Every load unconditional and the tests combined bitwise, so that the loop has no
     // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
@@ -1212,7 +1219,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         cache.tape = tape;
         cache.kernel = kernel;
       }
-    } else if (id == 0 && reused && want_slots) {
+    } else if (id == 0 && reused) {
+      // A tape rendered again: its second entry now pays for itself (compiled once).
       kernel->add_slots(tape);
     }
     const JitKernel* mine = nullptr;
