@@ -173,10 +173,13 @@ def row_models(runs, tmp):
     rows = []
     models = os.path.join(SHARED, "bench-models")
     pros = os.path.join(models, "prospero.vm")
-    t_p, t_n = [], []
+    t_p, t_n, t_first = [], [], []
     for _ in range(runs):
-        ms, jp, rss_p = sdfray_render(pros, f"{tmp}/p.ppm", ["--width", "1024", "--height", "1024", "--threads", "2"])
-        t_p.append(ms)
+        # Time per frame after loading: the median of frames after the first, in one process.
+        ms, jp, rss_p = sdfray_render(pros, f"{tmp}/p.ppm", ["--width", "1024", "--height", "1024", "--threads", "2",
+                                                          "--frames", "9"])
+        t_first.append(ms)
+        t_p.append(jp["median_frame_seconds"] * 1000.0)
         ms, jn, rss_n = sdfray_render(pros, f"{tmp}/pn.ppm", ["--width", "1024", "--height", "1024", "--threads", "2",
                                                            "--no-prune"])
         t_n.append(ms)
@@ -184,13 +187,15 @@ def row_models(runs, tmp):
     inside = count_black(f"{tmp}/p.ppm")
     mp, mn = statistics.median(t_p), statistics.median(t_n)
     build = jp["prune"]["build_seconds"] * 1000.0
-    rows.append(("prospero.vm 1024x1024 sign, pruned, 2 threads", f"{mp:.0f}", "1 / -", f"{rss_p:.0f}",
+    rows.append(("prospero.vm 1024x1024 sign, pruned, 2 threads (median frame after the first)", f"{mp:.1f}", "1 / -",
+                 f"{rss_p:.0f}",
                  f"{inside} inside pixels (expected 132816){'' if inside == 132816 else ' **MISMATCH**'}; "
+                 f"first frame {statistics.median(t_first):.1f} ms; "
                  f"{jp['prune']['cells']} tiles on intervals ({jp['prune'].get('decided', 0)} decided), "
                  f"{build:.0f} ms of intervals per thread, {jp['mean_tape_per_eval']:.1f} instructions per evaluation "
                  f"(tape {jp['tape_size']}); target 5 ms"))
     rows.append(("prospero.vm, --no-prune", f"{mn:.0f}", "1 / -", f"{rss_n:.0f}",
-                 f"pruned is {mn / mp:.2f}x faster; same bytes: {same}"))
+                 f"the pruned first frame is {mn / statistics.median(t_first):.2f}x faster; same bytes: {same}"))
     mol = os.path.join(models, "molecule.json")
     t_p, t_n = [], []
     for _ in range(runs):
