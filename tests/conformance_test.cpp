@@ -765,9 +765,10 @@ TEST(Conformance, CompiledWithoutNaNChecksInsideTheirBox) {
     for (size_t i = 0; i < t.code.size(); ++i)
       flagged += (t.code[i].op == Op::Min || t.code[i].op == Op::Max) && nan_free[t.code[i].a] && nan_free[t.code[i].b];
     std::string why;
-    std::unique_ptr<JitKernel> kernel = JitKernel::compile(t, &why, true, &nan_free);
+    std::unique_ptr<JitKernel> kernel = JitKernel::compile(t, &why, true, &nan_free, reach);
     ASSERT_NE(kernel, nullptr) << why;
     EXPECT_EQ(kernel->nan_free(), nan_free);
+    EXPECT_EQ(kernel->reach(), reach);
     BatchEvaluator interp(t), compiled(t);
     compiled.use_kernel(kernel.get());
     alignas(64) float x[L], y[L], z[L], a[L], b[L];
@@ -789,6 +790,18 @@ TEST(Conformance, CompiledWithoutNaNChecksInsideTheirBox) {
       ASSERT_TRUE(same(ma[i].weight, mb[i].weight)) << t.to_text();
       ++compared;
     }
+    // Outside the cube (awkward values, NaN and infinities among them) the batch evaluator
+    // interprets: the same floats again.
+    for (int i = 0; i < L; ++i) {
+      x[i] = awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)];
+      y[i] = i == 0 ? 2.f * reach : u(rng);
+    }
+    EXPECT_FALSE(kernel->covers(x, y, z, L));
+    interp.eval(x, y, z, L, a);
+    compiled.eval(x, y, z, L, b);
+    for (int i = 0; i < L; ++i)
+      ASSERT_TRUE(same(a[i], b[i])) << t.to_text() << "outside: interpreted " << show(a[i]) << ", compiled "
+                                    << show(b[i]);
   }
   EXPECT_GT(compared, 100 * L);
   EXPECT_GT(flagged, 200);  // the scenes' min and max lost their checks

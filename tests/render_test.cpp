@@ -254,6 +254,26 @@ TEST(Render, CompiledTapeRendersTheSameBytes) {
   }
 }
 
+// A camera inside the solid with the default `abs` hit test: the rays step backwards, far
+// out of the cube the compiled code's dropped NaN checks hold in (render.cpp), into points
+// where the field is NaN. Those packets are interpreted: the compiled render is the
+// interpreter's, bytes and ends.
+TEST(Render, CompiledRaysSteppingBackwardsAreInterpreted) {
+  Scene s = must_load(R"(render { width: 64, height: 48, epsilon: 0.001, max_distance: 10, max_steps: 64, relaxation: 1 }
+    camera { eye: [0, 0, 0], target: [1, 0, 0], fov: 90deg }
+    light { direction: [0, -1, 0] }
+    scene = sphere(1000) | field(p => sqrt(250000 - p.x * p.x) + 10, lipschitz: 1);)");
+  RenderOptions off, on;
+  off.jit = RenderOptions::Jit::Off;
+  on.jit = RenderOptions::Jit::On;
+  on.threads = off.threads = 1;
+  RenderResult a = render(s, off), b = render(s, on);
+  EXPECT_EQ(b.stats.jit, jit_built());
+  EXPECT_EQ(a.stats.reasons[2], 64u * 48u);  // every ray runs out of steps, NaN from the sqrt
+  EXPECT_EQ(a.stats.reasons[2], b.stats.reasons[2]);
+  EXPECT_EQ(a.image.rgb, b.image.rgb);
+}
+
 // A render large enough to be compiled but under 4 Mi samples compiles the evaluating entry
 // alone; the materials at hits are followed through the interpreter: the same bytes.
 TEST(Render, CompiledWithoutTheMaterialsEntryRendersTheSameBytes) {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -170,10 +171,27 @@ int run_render(const RenderCliOptions& o) {
   // --frames: the same render again in this process (what persists, the compiled tape, is
   // reused); each frame must give the first frame's bytes.
   std::vector<double> frame_seconds{res.stats.seconds};
+  bool reused = false;
+  auto same_floats = [](const std::vector<float>& a, const std::vector<float>& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+  };
+  auto same_aovs = [&](const AovImages& a, const AovImages& b) {
+    return a.layers == b.layers && same_floats(a.depth, b.depth) && same_floats(a.normal, b.normal) &&
+           same_floats(a.steps, b.steps) && same_floats(a.reason, b.reason) && same_floats(a.material, b.material) &&
+           same_floats(a.f, b.f) && same_floats(a.color, b.color);
+  };
   for (int f = 1; f < o.frames; ++f) {
     RenderResult again = render_tape(scene, tape, field.relaxation, ro);
+    if (!again.error.empty()) {
+      Diagnostic d;
+      d.file = scene.source_name;
+      d.message = again.error;
+      d.exit_code = kExitNoInput;
+      return report(d);
+    }
     frame_seconds.push_back(again.stats.seconds);
-    if (again.image.rgb != res.image.rgb) {
+    reused = again.stats.jit_reused;
+    if (again.image.rgb != res.image.rgb || !same_aovs(again.aov, res.aov)) {
       Diagnostic d;
       d.file = scene.source_name;
       d.message = fmt::format("--frames: frame {} differs from frame 1 (the renderer is not deterministic here)", f + 1);
@@ -225,6 +243,7 @@ int run_render(const RenderCliOptions& o) {
     j["frames"] = o.frames;
     j["frame_seconds"] = frame_seconds;
     j["median_frame_seconds"] = median_seconds;
+    j["jit_reused"] = reused;
     j["primary_rays"] = st.primary_rays;
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;
@@ -251,7 +270,7 @@ int run_render(const RenderCliOptions& o) {
     s += fmt::format("time      {:.3f} s ({} thread{})\n", st.seconds, st.threads, st.threads == 1 ? "" : "s");
     if (o.frames > 1)
       s += fmt::format("frames    {}: the first {:.3f} s, the median of the rest {:.3f} s{}; the same bytes\n", o.frames,
-                       frame_seconds[0], median_seconds, st.jit ? " (the compiled tape reused)" : "");
+                       frame_seconds[0], median_seconds, reused ? " (the compiled tape reused)" : "");
     s += fmt::format("image     {} x {}, {} sample{} per pixel -> {}\n", scene.render.width, scene.render.height,
                      scene.render.samples, scene.render.samples == 1 ? "" : "s", o.output);
     s += fmt::format("tape      {} instructions\n", tape.size());

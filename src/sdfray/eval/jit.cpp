@@ -371,7 +371,7 @@ uint64_t add_function(const Tape& tape, const std::string& name, bool slots, con
 }  // namespace
 
 std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why, bool with_slots,
-                                              const std::vector<uint8_t>* nan_free) {
+                                              const std::vector<uint8_t>* nan_free, float reach) {
   const auto t0 = std::chrono::steady_clock::now();
   std::string reason;
   auto fail = [&](std::string msg) -> std::unique_ptr<JitKernel> {
@@ -386,8 +386,11 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
     if (!g_init_ok) return fail(g_jit_error);
     k->impl_ = std::make_unique<Impl>();
     k->impl_->name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
-    if (nan_free) k->nan_free_ = *nan_free;
-    const uint64_t f = add_function(tape, k->impl_->name, false, nan_free ? &k->nan_free_ : nullptr,
+    if (nan_free && nan_free->size() == tape.code.size()) {
+      k->nan_free_ = *nan_free;
+      k->reach_ = reach;
+    }
+    const uint64_t f = add_function(tape, k->impl_->name, false, k->nan_free_.empty() ? nullptr : &k->nan_free_,
                                     &k->impl_->tracker, &reason);
     if (!f) return fail(reason);
     k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(f));
@@ -401,6 +404,7 @@ bool JitKernel::add_slots(const Tape& tape) {
   if (has_slots()) return true;
   const auto t0 = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(g_mutex);
+  if (has_slots()) return true;  // another thread compiled it meanwhile
   std::string reason;
   const uint64_t f = add_function(tape, impl_->name + "_slots", true, nan_free_.empty() ? nullptr : &nan_free_,
                                   &impl_->slots_tracker, &reason);
@@ -417,7 +421,7 @@ JitKernel::~JitKernel() = default;
 bool jit_built() { return false; }
 void jit_warm_up() {}
 
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool, const std::vector<uint8_t>*) {
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool, const std::vector<uint8_t>*, float) {
   if (why) *why = "this build has no compiled evaluator (LLVM was not found when it was configured)";
   return nullptr;
 }

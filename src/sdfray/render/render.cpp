@@ -1175,15 +1175,17 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (spatial && cull)
     for (auto& w : workers) w->batch.set_cull(&*cull);
   std::atomic<const JitKernel*> compiled{nullptr};
-  // Which values can never be NaN wherever this render evaluates (3D): every point lies
-  // within max_distance of the eye, or on a shadow ray from such a point (towards a light,
-  // or max_distance along it), or an ambient-occlusion or normal sample beside one; the box
-  // below holds them all, with room to spare. A min or max of two such values is compiled
-  // without its NaN check (the same floats at those points).
+  // Which values can never be NaN in a cube that holds the points a 3D render usually
+  // evaluates: within max_distance of the eye, on shadow rays from there (towards a light, or
+  // max_distance along it), and samples beside them. A min or max of two such values is
+  // compiled without its NaN check; the batch evaluator interprets any packet with a point
+  // outside the cube (rays stepping backwards, NaN points), so the floats are the
+  // interpreter's everywhere.
   std::vector<uint8_t> nan_free;
+  float reach = 0.f;
   if (compiling && scene.dim == 3) {
     const vec3 eye = scene.camera.eye;
-    float reach = std::max({std::fabs(eye.x), std::fabs(eye.y), std::fabs(eye.z)});
+    reach = std::max({std::fabs(eye.x), std::fabs(eye.y), std::fabs(eye.z)});
     for (const Light& l : lights)
       if (!l.directional) reach = std::max({reach, std::fabs(l.position.x), std::fabs(l.position.y), std::fabs(l.position.z)});
     reach += 2.f * s.max_distance + 2.f + s.normal_h + s.shadow_push;
@@ -1198,7 +1200,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (compiling) {
     KernelCache& cache = kernel_cache();
     std::lock_guard<std::mutex> lock(cache.m);
-    if (cache.kernel && cache.tape.same_as(tape) && cache.kernel->nan_free() == nan_free) {
+    if (cache.kernel && cache.tape.same_as(tape) && cache.kernel->nan_free() == nan_free &&
+        (nan_free.empty() || cache.kernel->reach() == reach)) {
       kernel = cache.kernel;
       reused = true;
       compiled.store(kernel.get(), std::memory_order_release);
@@ -1210,7 +1213,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     if (id == 0 && compiling && !reused) {
       // The evaluating entry first; the one for materials at hits, for large renders, after
       // it is out (until then, or without it, the interpreter follows the materials).
-      kernel = JitKernel::compile(tape, &jit_missing, false, nan_free.empty() ? nullptr : &nan_free);
+      kernel = JitKernel::compile(tape, &jit_missing, false, nan_free.empty() ? nullptr : &nan_free, reach);
       compiled.store(kernel.get(), std::memory_order_release);
       if (kernel && want_slots) kernel->add_slots(tape);
       if (kernel) {
