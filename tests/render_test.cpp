@@ -255,10 +255,9 @@ TEST(Render, CompiledTapeRendersTheSameBytes) {
 }
 
 // A camera inside the solid with the default `abs` hit test: the rays step backwards, far
-// out of the cube the compiled code's dropped NaN checks hold in (render.cpp), into points
-// where the field is NaN. Those packets are interpreted: the compiled render is the
-// interpreter's, bytes and ends.
-TEST(Render, CompiledRaysSteppingBackwardsAreInterpreted) {
+// away, into points where the field is NaN. The compiled render is the interpreter's, bytes
+// and ends.
+TEST(Render, CompiledRaysSteppingBackwardsMatchTheInterpreter) {
   Scene s = must_load(R"(render { width: 64, height: 48, epsilon: 0.001, max_distance: 10, max_steps: 64, relaxation: 1 }
     camera { eye: [0, 0, 0], target: [1, 0, 0], fov: 90deg }
     light { direction: [0, -1, 0] }

@@ -140,7 +140,7 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
   const int blocks = pad_inputs(x, y, z, n, px, py, pz);
   // (The materials need the second entry, which may still be compiling: the interpreter
   // stores the same slots meanwhile.)
-  if (kernel_ && (!keep_slots || kernel_->has_slots()) && kernel_->covers(px, py, pz, n)) {
+  if (kernel_ && (!keep_slots || kernel_->has_slots())) {
     alignas(64) float r[kLanes];
     if (keep_slots) kernel_->run_slots(px, py, pz, r, blocks, slots_.get(), kLanes);
     else kernel_->run(px, py, pz, r, blocks);
@@ -157,7 +157,7 @@ void BatchEvaluator::eval_padded(const float* __restrict x, const float* __restr
                                  int n, float* __restrict out) {
   if (n <= 0) return;
   const int blocks = (n + kBlock - 1) / kBlock;
-  if (kernel_ && kernel_->covers(x, y, z, n)) return kernel_->run(x, y, z, out, blocks);
+  if (kernel_) return kernel_->run(x, y, z, out, blocks);
   float* base = slots_.get();
   run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, x, y, z, blocks);
   const float* r = base + size_t(tape_->code.size() - 1) * kLanes;

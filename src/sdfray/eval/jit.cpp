@@ -58,10 +58,7 @@ std::atomic<unsigned> g_serial{0};
 class Emitter {
  public:
   static constexpr size_t kLongTape = 400, kChunk = 64;
-  // `nan_free`: per instruction, whether its value is never NaN at the points the code will
-  // see (null: unknown); min and max of two such values need no NaN check.
-  Emitter(llvm::LLVMContext& ctx, llvm::Module& m, const std::vector<uint8_t>* nan_free)
-      : ctx_(ctx), m_(m), b_(ctx), nan_free_(nan_free) {
+  Emitter(llvm::LLVMContext& ctx, llvm::Module& m) : ctx_(ctx), m_(m), b_(ctx) {
     f32_ = llvm::Type::getFloatTy(ctx);
     vec_ = llvm::FixedVectorType::get(f32_, JitKernel::kBlock);
     i32v_ = llvm::FixedVectorType::get(llvm::Type::getInt32Ty(ctx), JitKernel::kBlock);
@@ -149,22 +146,14 @@ class Emitter {
   }
   llvm::Value* fma(llvm::Value* a, llvm::Value* b, llvm::Value* c) { return intrinsic(llvm::Intrinsic::fma, {a, b, c}); }
   llvm::Value* floor(llvm::Value* a) { return intrinsic(llvm::Intrinsic::floor, {a}); }
-  // min and max as scalar.hpp defines them: NaN if either is NaN (`nan_check`; without it,
-  // for arguments known never to be NaN, the same values).
-  llvm::Value* min(llvm::Value* a, llvm::Value* b, bool nan_check = true) {
+  // min and max as scalar.hpp defines them: NaN if either is NaN.
+  llvm::Value* min(llvm::Value* a, llvm::Value* b) {
     llvm::Value* m = b_.CreateSelect(b_.CreateFCmpOLT(b, a), b, a);
-    if (!nan_check) return m;
     return b_.CreateSelect(b_.CreateFCmpUNO(a, b), splat(std::numeric_limits<float>::quiet_NaN()), m);
   }
-  llvm::Value* max(llvm::Value* a, llvm::Value* b, bool nan_check = true) {
+  llvm::Value* max(llvm::Value* a, llvm::Value* b) {
     llvm::Value* m = b_.CreateSelect(b_.CreateFCmpOGT(b, a), b, a);
-    if (!nan_check) return m;
     return b_.CreateSelect(b_.CreateFCmpUNO(a, b), splat(std::numeric_limits<float>::quiet_NaN()), m);
-  }
-  // Both arguments of `in` are known never to be NaN.
-  bool numbers(const Instr& in) const {
-    return nan_free_ && in.a < nan_free_->size() && in.b < nan_free_->size() && (*nan_free_)[in.a] &&
-           (*nan_free_)[in.b];
   }
   llvm::Value* boolean(llvm::Value* cond) { return b_.CreateSelect(cond, splat(1.f), splat(0.f)); }
 
@@ -258,8 +247,8 @@ class Emitter {
       case Op::Sub: return b_.CreateFSub(a, b);
       case Op::Mul: return b_.CreateFMul(a, b);
       case Op::Div: return b_.CreateFDiv(a, b);
-      case Op::Min: return min(a, b, !numbers(in));
-      case Op::Max: return max(a, b, !numbers(in));
+      case Op::Min: return min(a, b);
+      case Op::Max: return max(a, b);
       case Op::Pow:
       case Op::Atan2: return call_out(in.op, a, b);
       case Op::Mod: return fma(b_.CreateFNeg(b), floor(b_.CreateFDiv(a, b)), a);
@@ -287,7 +276,6 @@ class Emitter {
   llvm::FixedVectorType* vec_ = nullptr;
   llvm::FixedVectorType* i32v_ = nullptr;
   llvm::Function* fn_ = nullptr;
-  const std::vector<uint8_t>* nan_free_;
   llvm::Value *slot_a_ = nullptr, *slot_b_ = nullptr, *slot_o_ = nullptr;
 };
 
@@ -336,14 +324,14 @@ namespace {
 
 // One module holding the tape's function `name` (the second entry when `slots`), added to the
 // JIT under a tracker of its own; returns its address, or 0 with *why. Under g_mutex.
-uint64_t add_function(const Tape& tape, const std::string& name, bool slots, const std::vector<uint8_t>* nan_free,
-                      llvm::orc::ResourceTrackerSP* tracker, std::string* why) {
+uint64_t add_function(const Tape& tape, const std::string& name, bool slots, llvm::orc::ResourceTrackerSP* tracker,
+                      std::string* why) {
   auto ctx = std::make_unique<llvm::LLVMContext>();
   auto module = std::make_unique<llvm::Module>("sdfray_tape", *ctx);
   module->setDataLayout(g_jit->getDataLayout());
   module->setTargetTriple(g_jit->getTargetTriple().str());
   {
-    Emitter e(*ctx, *module, nan_free);
+    Emitter e(*ctx, *module);
     e.emit(tape, name, slots);
   }
   std::string verify;
@@ -370,8 +358,7 @@ uint64_t add_function(const Tape& tape, const std::string& name, bool slots, con
 
 }  // namespace
 
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why, bool with_slots,
-                                              const std::vector<uint8_t>* nan_free, float reach) {
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why, bool with_slots) {
   const auto t0 = std::chrono::steady_clock::now();
   std::string reason;
   auto fail = [&](std::string msg) -> std::unique_ptr<JitKernel> {
@@ -386,12 +373,7 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
     if (!g_init_ok) return fail(g_jit_error);
     k->impl_ = std::make_unique<Impl>();
     k->impl_->name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
-    if (nan_free && nan_free->size() == tape.code.size()) {
-      k->nan_free_ = *nan_free;
-      k->reach_ = reach;
-    }
-    const uint64_t f = add_function(tape, k->impl_->name, false, k->nan_free_.empty() ? nullptr : &k->nan_free_,
-                                    &k->impl_->tracker, &reason);
+    const uint64_t f = add_function(tape, k->impl_->name, false, &k->impl_->tracker, &reason);
     if (!f) return fail(reason);
     k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(f));
   }
@@ -406,8 +388,7 @@ bool JitKernel::add_slots(const Tape& tape) {
   std::lock_guard<std::mutex> lock(g_mutex);
   if (has_slots()) return true;  // another thread compiled it meanwhile
   std::string reason;
-  const uint64_t f = add_function(tape, impl_->name + "_slots", true, nan_free_.empty() ? nullptr : &nan_free_,
-                                  &impl_->slots_tracker, &reason);
+  const uint64_t f = add_function(tape, impl_->name + "_slots", true, &impl_->slots_tracker, &reason);
   if (!f) return false;
   fn_slots_.store(reinterpret_cast<FnSlots>(static_cast<uintptr_t>(f)), std::memory_order_release);
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -421,7 +402,7 @@ JitKernel::~JitKernel() = default;
 bool jit_built() { return false; }
 void jit_warm_up() {}
 
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool, const std::vector<uint8_t>*, float) {
+std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool) {
   if (why) *why = "this build has no compiled evaluator (LLVM was not found when it was configured)";
   return nullptr;
 }

@@ -11,12 +11,9 @@
 #pragma once
 
 #include <atomic>
-#include <cmath>
 #include <cstdint>
-#include <limits>
 #include <memory>
 #include <string>
-#include <vector>
 
 #include "sdfray/ir/tape.hpp"
 
@@ -26,26 +23,8 @@ class JitKernel {
  public:
   static constexpr int kBlock = 16;  // lanes per vector
   // The tape compiled, or null with the reason in *why. Without `with_slots`, the second
-  // entry (run_slots) is left for add_slots(). `nan_free`, when given: per instruction,
-  // whether its value is never NaN for points in the cube [-reach, reach]^3 (from the
-  // interval evaluator over it); a min or max of two such values is compiled without its NaN
-  // check. The floats are then the same as without it in the cube only: run() and
-  // run_slots() may only be given points there (covers()), and the batch evaluator
-  // interprets the others.
-  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr, bool with_slots = true,
-                                            const std::vector<uint8_t>* nan_free = nullptr,
-                                            float reach = std::numeric_limits<float>::infinity());
-  // The nan_free flags it was compiled with (empty: none), and their cube.
-  const std::vector<uint8_t>& nan_free() const { return nan_free_; }
-  float reach() const { return reach_; }
-  // Whether the points may be run compiled: all of them in the cube, when there is one.
-  bool covers(const float* x, const float* y, const float* z, int n) const {
-    if (nan_free_.empty()) return true;
-    bool in = true;
-    for (int i = 0; i < n; ++i)
-      in &= (std::fabs(x[i]) <= reach_) & (std::fabs(y[i]) <= reach_) & (std::fabs(z[i]) <= reach_);
-    return in;
-  }
+  // entry (run_slots) is left for add_slots().
+  static std::unique_ptr<JitKernel> compile(const Tape& tape, std::string* why = nullptr, bool with_slots = true);
   // Compiles the second entry of a kernel compiled without it (`tape` the same tape), while
   // other threads may be running the first. Returns whether run_slots() may now be called.
   bool add_slots(const Tape& tape);
@@ -82,8 +61,6 @@ class JitKernel {
   Fn fn_ = nullptr;
   std::atomic<FnSlots> fn_slots_{nullptr};
   double seconds_ = 0;
-  std::vector<uint8_t> nan_free_;
-  float reach_ = std::numeric_limits<float>::infinity();
 };
 
 // Whether this build has the compiled evaluator (LLVM found at configure time).

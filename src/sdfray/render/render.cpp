@@ -16,7 +16,6 @@
 
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
-#include "sdfray/eval/interval.hpp"
 #include "sdfray/eval/jit.hpp"
 #include "sdfray/eval/spatial.hpp"
 #include "sdfray/render/sign_picture.hpp"
@@ -346,6 +345,10 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
         r.reason = static_cast<Termination>(state[k] - 1);
         r.t = state[k] == kHit ? t[k] : tm[k];
         if (soft) penumbra[id[k]] = pen[k];
+        // Its lane is still evaluated until the packet is packed again: at its origin from
+        // now on (a ray past max distance would otherwise run off towards infinity, where
+        // sin and cos take the C library's slow path for its whole block).
+        dx[k] = dy[k] = dz[k] = 0.f;
       }
     }
     alive -= left;
@@ -1175,33 +1178,10 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (spatial && cull)
     for (auto& w : workers) w->batch.set_cull(&*cull);
   std::atomic<const JitKernel*> compiled{nullptr};
-  // Which values can never be NaN in a cube that holds the points a 3D render usually
-  // evaluates: within max_distance of the eye, on shadow rays from there (towards a light, or
-  // max_distance along it), and samples beside them. A min or max of two such values is
-  // compiled without its NaN check; the batch evaluator interprets any packet with a point
-  // outside the cube (rays stepping backwards, NaN points), so the floats are the
-  // interpreter's everywhere.
-  std::vector<uint8_t> nan_free;
-  float reach = 0.f;
-  if (compiling && scene.dim == 3) {
-    const vec3 eye = scene.camera.eye;
-    reach = std::max({std::fabs(eye.x), std::fabs(eye.y), std::fabs(eye.z)});
-    for (const Light& l : lights)
-      if (!l.directional) reach = std::max({reach, std::fabs(l.position.x), std::fabs(l.position.y), std::fabs(l.position.z)});
-    reach += 2.f * s.max_distance + 2.f + s.normal_h + s.shadow_push;
-    if (std::isfinite(reach)) {
-      IntervalEvaluator iv(tape);
-      const Interval axis{-reach, reach, false};
-      iv.eval(axis, axis, axis);
-      nan_free.resize(tape.code.size());
-      for (size_t i = 0; i < tape.code.size(); ++i) nan_free[i] = !iv.values()[i].maybe_nan;
-    }
-  }
   if (compiling) {
     KernelCache& cache = kernel_cache();
     std::lock_guard<std::mutex> lock(cache.m);
-    if (cache.kernel && cache.tape.same_as(tape) && cache.kernel->nan_free() == nan_free &&
-        (nan_free.empty() || cache.kernel->reach() == reach)) {
+    if (cache.kernel && cache.tape.same_as(tape)) {
       kernel = cache.kernel;
       reused = true;
       compiled.store(kernel.get(), std::memory_order_release);
@@ -1213,7 +1193,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     if (id == 0 && compiling && !reused) {
       // The evaluating entry first; the one for materials at hits, for large renders, after
       // it is out (until then, or without it, the interpreter follows the materials).
-      kernel = JitKernel::compile(tape, &jit_missing, false, nan_free.empty() ? nullptr : &nan_free, reach);
+      kernel = JitKernel::compile(tape, &jit_missing, false);
       compiled.store(kernel.get(), std::memory_order_release);
       if (kernel && want_slots) kernel->add_slots(tape);
       if (kernel) {
