@@ -160,14 +160,16 @@ int run_render(const RenderCliOptions& o) {
       std::fflush(stderr);
     };
   }
-  RenderResult res = render_tape(scene, tape, field.relaxation, ro);
-  if (!res.error.empty()) {
+  // A render that could not run (an image texture missing, ...): its message, exit code 66.
+  auto render_failed = [&](const std::string& message) {
     Diagnostic d;
     d.file = scene.source_name;
-    d.message = res.error;
+    d.message = message;
     d.exit_code = kExitNoInput;
     return report(d);
-  }
+  };
+  RenderResult res = render_tape(scene, tape, field.relaxation, ro);
+  if (!res.error.empty()) return render_failed(res.error);
   // --frames: the same render again in this process (what persists, the compiled tape, is
   // reused); each frame must give the first frame's bytes.
   std::vector<double> frame_seconds{res.stats.seconds};
@@ -182,13 +184,7 @@ int run_render(const RenderCliOptions& o) {
   };
   for (int f = 1; f < o.frames; ++f) {
     RenderResult again = render_tape(scene, tape, field.relaxation, ro);
-    if (!again.error.empty()) {
-      Diagnostic d;
-      d.file = scene.source_name;
-      d.message = again.error;
-      d.exit_code = kExitNoInput;
-      return report(d);
-    }
+    if (!again.error.empty()) return render_failed(again.error);
     frame_seconds.push_back(again.stats.seconds);
     reused = again.stats.jit_reused;
     if (again.image.rgb != res.image.rgb || !same_aovs(again.aov, res.aov)) {
