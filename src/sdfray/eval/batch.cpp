@@ -51,6 +51,9 @@ inline float pick(bool m, float x, float y) {
 // of lane 0, so every loop has a fixed trip count and no remainder. `FillConsts`: constants
 // are in the program and are broadcast (a tape seen for the first time); otherwise they were
 // filled once.
+// Each instantiation has one caller, into which GCC inlines it: a second caller of
+// run_blocks<false> (an entry without the copies into padded buffers) got it compiled out of
+// line, and the interpreter ran 2.5 times slower.
 template <bool FillConsts>
 void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count, float* base, const float* x,
                 const float* y, const float* z, int blocks) {
@@ -149,17 +152,6 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
   }
   float* base = slots_.get();
   run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
-  const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
-  for (int i = 0; i < n; ++i) out[i] = r[i];
-}
-
-void BatchEvaluator::eval_padded(const float* __restrict x, const float* __restrict y, const float* __restrict z,
-                                 int n, float* __restrict out) {
-  if (n <= 0) return;
-  const int blocks = (n + kBlock - 1) / kBlock;
-  if (kernel_) return kernel_->run(x, y, z, out, blocks);
-  float* base = slots_.get();
-  run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, x, y, z, blocks);
   const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }

@@ -22,10 +22,6 @@ class BatchEvaluator {
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, false); }
-  // The same without copying: x, y and z hold the points padded to whole blocks of 16 (lanes
-  // n.. up to the next multiple of 16 set, to any finite point), and out has room for the
-  // padded lanes (it receives their values too).
-  void eval_padded(const float* x, const float* y, const float* z, int n, float* out);
   // The same, with the material at each point in mats[i]: equal to
   // PointEvaluator::eval_material's. Only the instructions a material can reach are followed
   // (the tags and the choices above them), so this costs little more than eval.

@@ -143,12 +143,6 @@ class PacketField {
   const Bounds* cull() const { return cull_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
-  // eval() for points padded to whole blocks of 16 (BatchEvaluator::eval_padded), out with
-  // room for them: without a spatial index, no copies.
-  void eval_padded(const float* x, const float* y, const float* z, int n, float* out) {
-    if (spatial_ || n <= 0) return run(x, y, z, n, out, nullptr);
-    full_.eval_padded(x, y, z, n, out);
-  }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     run(x, y, z, n, out, m);
   }
@@ -277,8 +271,7 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       y[k] = std::fma(dy[k], t[k], oy[k]);
       z[k] = std::fma(dz[k], t[k], oz[k]);
     }
-    for (int k = count; k < ((count + 15) & ~15); ++k) x[k] = x[0], y[k] = y[0], z[k] = z[0];
-    be.eval_padded(x, y, z, count, f);
+    be.eval(x, y, z, count, f);
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
     // Every load unconditional and the tests combined bitwise, so that the loop has no
     // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
