@@ -735,17 +735,25 @@ inline unsigned lane_bits(v8i m) {
 
 
 // std::nextafter(x, +inf) for x not NaN, lane by lane.
+// (The bits stepped as unsigned: -0 and the other negatives would overflow as signed.)
+typedef uint32_t v8u __attribute__((vector_size(32)));
+inline v8i step_bits(v8f x, bool up_for_positive) {
+  const v8u bits = reinterpret_cast<v8u>(x);
+  const v8i pos = x > splat(0.f);
+  const v8i inc = reinterpret_cast<v8i>(bits + 1u), dec = reinterpret_cast<v8i>(bits - 1u);
+  return up_for_positive ? pick(pos, inc, dec) : pick(pos, dec, inc);
+}
 inline v8f vup(v8f x) {
   const v8i bits = reinterpret_cast<v8i>(x);
   const v8i zero = x == splat(0.f), top = x == splat(kInf);
-  const v8i next = pick(x > splat(0.f), bits + 1, bits - 1);
+  const v8i next = step_bits(x, true);
   return reinterpret_cast<v8f>(pick(top, bits, pick(zero, v8i{} + 1, next)));
 }
 // std::nextafter(x, -inf) lane by lane (NaN stays NaN).
 inline v8f vdown(v8f x) {
   const v8i bits = reinterpret_cast<v8i>(x);
   const v8i keep = isnan(x) | (x == splat(-kInf));
-  const v8i next = pick(x > splat(0.f), bits - 1, bits + 1);
+  const v8i next = step_bits(x, false);
   const v8i zero = x == splat(0.f);
   return reinterpret_cast<v8f>(
       pick(keep, bits, pick(zero, reinterpret_cast<v8i>(splat(-std::numeric_limits<float>::denorm_min())), next)));
