@@ -54,10 +54,10 @@ inline float pick(bool m, float x, float y) {
 // Each instantiation has one caller, into which GCC inlines it: a second caller of
 // run_blocks<false> (an entry without the copies into padded buffers) got it compiled out of
 // line, and the interpreter ran 2.5 times slower.
-template <bool FillConsts>
+// `L`: the stride of the slots (kLanes, or TapeRunner::kWide).
+template <bool FillConsts, int L>
 void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count, float* base, const float* x,
                 const float* y, const float* z, int blocks) {
-  constexpr int L = BatchEvaluator::kLanes;
   const int n = blocks * kBlock;
   for (size_t pi = 0; pi < count; ++pi) {
     const uint32_t idx = prog[pi];
@@ -151,14 +151,14 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
     return;
   }
   float* base = slots_.get();
-  run_blocks<false>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
+  run_blocks<false, kLanes>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }
 
-void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
+template <int L>
+void TapeRunner::run(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
   if (n <= 0) return;
-  constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float px[L], py[L], pz[L];
   const int blocks = pad_inputs(x, y, z, n, px, py, pz);
   const size_t need = tape.code.size() * L;
@@ -172,9 +172,17 @@ void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const fl
     for (size_t i = old; i < identity_.size(); ++i) identity_[i] = static_cast<uint32_t>(i);
   }
   float* base = slots_.get();
-  run_blocks<true>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
+  run_blocks<true, L>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape.code.size() - 1) * L;
   for (int i = 0; i < n; ++i) out[i] = r[i];
+}
+
+void TapeRunner::eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
+  run<BatchEvaluator::kLanes>(tape, x, y, z, n, out);
+}
+
+void TapeRunner::eval_wide(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
+  run<kWide>(tape, x, y, z, n, out);
 }
 
 namespace {

@@ -50,11 +50,17 @@ class BatchEvaluator {
 // BatchEvaluator per tape would cost a workspace each. The same arithmetic as BatchEvaluator.
 class TapeRunner {
  public:
+  static constexpr int kWide = 2 * BatchEvaluator::kLanes;
   void eval(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out);
+  // The same for up to kWide points (n <= kWide): one dispatch per instruction and one
+  // broadcast per constant for twice the lanes (a sign picture's leaf tile of 16 x 16 in one run).
+  void eval_wide(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out);
   void eval_material(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out,
                      MaterialSample* mats);
 
  private:
+  template <int L>
+  void run(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out);
   struct Free {
     void operator()(float* p) const { std::free(p); }
   };

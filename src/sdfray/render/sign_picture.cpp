@@ -22,19 +22,26 @@ struct Tile {
   uint32_t parent;  // the parent's index in the previous level (its tape)
 };
 
+// A tile splits into kSplit x kSplit children: sixteen, two full passes of IntervalBatch's
+// eight lanes over the parent's tape. Against quarters (four lanes used, and a level of tapes
+// between) this halves the interval passes and specialisations per pixel: prospero.vm at
+// 1024 x 1024 took 15.1 ms a frame on one thread with quarters, 11.6 with sixteenths (and
+// 13.7 with sixty-fourths, eight by eight).
+constexpr int kSplit = 4;
+constexpr int kChildren = kSplit * kSplit;
 // Tiles of this side or smaller are refined depth first by the thread that takes them: each
 // child is then specialised from a parent tape still in the cache (level by level, the
 // parents' tapes of a whole level come back from memory: prospero.vm's intervals took 17.5
 // ms per thread level by level, 12.4 so).
-constexpr int kDepthFirst = 128;
+constexpr int kDepthFirst = 64;
 
 // One thread's workspace and counts.
 struct TileWorker {
   explicit TileWorker(const Tape& full) : top(full) {}
   TapeRunner runner;
-  // Per depth below kDepthFirst: the four children's tapes, and their intervals evaluated
+  // Per depth below kDepthFirst: the children's tapes, and their intervals evaluated
   // together (deques: growing them moves nothing in use).
-  std::deque<std::array<Tape, 4>> scratch;
+  std::deque<std::array<Tape, kChildren>> scratch;
   std::deque<IntervalBatch> batches;
   IntervalBatch top;  // for the levels above kDepthFirst
   SignPictureStats stats;
@@ -75,66 +82,89 @@ bool undecided(TileWorker& w, const Picture& pic, const Interval& r, int x0, int
   return false;
 }
 
-// A leaf's pixels, kLanes at a time, with the tile's tape.
+// Up to kChildren sibling tiles (x0s[j], y0s[j]) of side `size`, all from the parent's tape
+// `t`: on intervals eight at a time, each pass's undecided tiles specialised together into
+// outs[j] (set to null for the tiles their interval decided).
+void refine_group(TileWorker& w, const Picture& pic, IntervalBatch& batch, const Tape& t, const int* x0s,
+                  const int* y0s, int m, int size, Tape** outs) {
+  batch.retarget(t);
+  constexpr int L = IntervalBatch::kLanes;
+  for (int b = 0; b < m; b += L) {
+    const int n = std::min(L, m - b);
+    Interval bx[L], by[L], bz[L], r[L];
+    for (int j = 0; j < n; ++j) {
+      tile_box(pic, x0s[b + j], y0s[b + j], size, &bx[j], &by[j]);
+      bz[j] = {0.f, 0.f, false};
+    }
+    batch.eval(bx, by, bz, n, r);
+    Tape* kids[L] = {};
+    bool any = false;
+    for (int j = 0; j < n; ++j) {
+      if (undecided(w, pic, r[j], x0s[b + j], y0s[b + j], size)) kids[j] = outs[b + j], any = true;
+      else outs[b + j] = nullptr;
+    }
+    if (any) batch.specialise_all(kids);
+  }
+}
+
+// A leaf's pixels, with the tile's tape: whole rows of the tile per run of the tape (a leaf of
+// 16 x 16 in one).
 void evaluate_pixels(TileWorker& w, const Picture& pic, const Tape& t, int x0, int y0, int size) {
   const int width = pic.image->width;
   const int x1 = std::min(x0 + size, width), y1 = std::min(y0 + size, pic.image->height);
-  constexpr int L = BatchEvaluator::kLanes;
+  const int row = x1 - x0;
+  constexpr int L = TapeRunner::kWide;
   alignas(64) float px[L], py[L], pz[L] = {}, f[L];
-  int at[L];
-  int n = 0;
   ++w.stats.leaves;
   w.stats.leaf_tape_total += t.code.size();
-  auto flush = [&] {
-    w.runner.eval(t, px, py, pz, n, f);
-    w.stats.pixels += static_cast<uint64_t>(n);
-    const uint64_t groups = static_cast<uint64_t>((n + 15) / 16);
-    w.stats.groups += groups;
-    w.stats.instructions += groups * t.code.size();
-    for (int k = 0; k < n; ++k) {
-      const uint8_t v = f[k] < 0.f ? 0 : 255;
-      uint8_t* p = &pic.image->rgb[static_cast<size_t>(at[k]) * 3];
-      p[0] = p[1] = p[2] = v;
+  const int rows_per = std::max(1, L / row);
+  for (int y = y0; y < y1; y += rows_per) {
+    const int ye = std::min(y1, y + rows_per);
+    // (A row wider than L is cut into pieces.)
+    for (int xs = x0; xs < x1; xs += L) {
+      const int xe = std::min(x1, xs + L), cols = xe - xs;
+      int n = 0;
+      for (int yy = y; yy < ye; ++yy) {
+        const float vy = pic.ys[yy];
+        for (int x = xs; x < xe; ++x, ++n) px[n] = pic.xs[x], py[n] = vy;
+      }
+      w.runner.eval_wide(t, px, py, pz, n, f);
+      w.stats.pixels += static_cast<uint64_t>(n);
+      const uint64_t groups = static_cast<uint64_t>((n + 15) / 16);
+      w.stats.groups += groups;
+      w.stats.instructions += groups * t.code.size();
+      const float* fr = f;
+      for (int yy = y; yy < ye; ++yy, fr += cols) {
+        uint8_t* p = &pic.image->rgb[(static_cast<size_t>(yy) * width + xs) * 3];
+        for (int k = 0; k < cols; ++k) {
+          const uint8_t v = fr[k] < 0.f ? 0 : 255;
+          p[3 * k] = p[3 * k + 1] = p[3 * k + 2] = v;
+        }
+      }
     }
-    n = 0;
-  };
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x) {
-      px[n] = pic.xs[x], py[n] = pic.ys[y];
-      at[n] = y * width + x;
-      if (++n == L) flush();
-    }
-  if (n) flush();
+  }
 }
 
-// Everything below a tile whose tape is `t`, depth first: its four children on intervals
+// Everything below a tile whose tape is `t`, depth first: its children on intervals
 // together, those left undecided specialised together, then each of them.
 void descend(TileWorker& w, const Picture& pic, const Tape& t, int x0, int y0, int size, size_t depth) {
   if (size <= pic.leaf) return evaluate_pixels(w, pic, t, x0, y0, size);
   const auto t0 = std::chrono::steady_clock::now();
-  const int half = size / 2;
+  const int part = size / kSplit;
   if (w.scratch.size() <= depth) w.scratch.resize(depth + 1);
   while (w.batches.size() <= depth) w.batches.emplace_back(t);
-  IntervalBatch& batch = w.batches[depth];
-  batch.retarget(t);
-  int cx[4], cy[4], m = 0;
-  Interval bx[4], by[4], bz[4], r[4];
-  for (int q = 0; q < 4; ++q) {
-    cx[m] = x0 + (q & 1) * half, cy[m] = y0 + (q >> 1) * half;
+  int cx[kChildren], cy[kChildren], m = 0;
+  Tape* kids[kChildren];
+  for (int q = 0; q < kChildren; ++q) {
+    cx[m] = x0 + (q % kSplit) * part, cy[m] = y0 + (q / kSplit) * part;
     if (cx[m] >= pic.image->width || cy[m] >= pic.image->height) continue;
-    tile_box(pic, cx[m], cy[m], half, &bx[m], &by[m]);
-    bz[m] = {0.f, 0.f, false};
+    kids[m] = &w.scratch[depth][m];
     ++m;
   }
-  batch.eval(bx, by, bz, m, r);
-  Tape* kids[IntervalBatch::kLanes] = {};
-  bool any = false;
-  for (int j = 0; j < m; ++j)
-    if (undecided(w, pic, r[j], cx[j], cy[j], half)) kids[j] = &w.scratch[depth][j], any = true;
-  if (any) batch.specialise_all(kids);
+  refine_group(w, pic, w.batches[depth], t, cx, cy, m, part, kids);
   w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (int j = 0; j < m; ++j)
-    if (kids[j]) descend(w, pic, *kids[j], cx[j], cy[j], half, depth + 1);
+    if (kids[j]) descend(w, pic, *kids[j], cx[j], cy[j], part, depth + 1);
 }
 
 }  // namespace
@@ -146,13 +176,23 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   if (width <= 0 || height <= 0) return;
   leaf = std::max(leaf, 1);
   int size = leaf;
-  while (size < width || size < height) size *= 2;
+  while (size < width || size < height) size *= kSplit;
   threads = std::max(1, threads);
   const Picture pic{xs, ys, image, leaf};
 
   // Coarse tiles level by level (each level's tiles shared among the threads, their tapes
-  // kept for their children), then each tile of kDepthFirst or less depth first.
-  std::vector<Tile> level{{0, 0, 0}}, next;
+  // kept for their children), then each tile of kDepthFirst or less depth first. The first
+  // level is the picture's square's children, from the whole tape (the square itself would
+  // be one thread's pass over the whole tape while the others wait).
+  std::vector<Tile> level, next;
+  if (size > leaf) {
+    size /= kSplit;
+    for (int q = 0; q < kChildren; ++q)
+      if ((q % kSplit) * size < width && (q / kSplit) * size < height)
+        level.push_back({(q % kSplit) * size, (q / kSplit) * size, 0});
+  } else {
+    level.push_back({0, 0, 0});
+  }
   std::vector<Tape> tapes[2];  // this level's tile tapes, and the previous level's
   std::vector<uint8_t> split;
   int cur = 0;
@@ -161,26 +201,28 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   std::vector<std::unique_ptr<TileWorker>> workers;
   for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<TileWorker>(tape));
 
-  // The tiles of a level come in groups of siblings (one, the whole picture, at first): a
-  // group's tiles on intervals together, from their parent's tape, and specialised together.
-  std::vector<uint32_t> group_start{0, 1};
+  // The tiles of a level come in groups of siblings: a group's tiles on intervals together,
+  // from their parent's tape, and specialised together. At most a pass of IntervalBatch's
+  // lanes per group, so that the sixteen children of one tile are two groups the threads
+  // can share.
+  std::vector<uint32_t> group_start;
+  auto regroup = [&] {
+    group_start.clear();
+    for (uint32_t i = 0; i < level.size(); ++i)
+      if (i == 0 || level[i].parent != level[i - 1].parent || i - group_start.back() == IntervalBatch::kLanes)
+        group_start.push_back(i);
+    group_start.push_back(static_cast<uint32_t>(level.size()));
+  };
+  regroup();
   auto process = [&](TileWorker& w, size_t g) {
     const auto t0 = std::chrono::steady_clock::now();
     const uint32_t b = group_start[g], e = group_start[g + 1];
     const Tape& parent = first ? tape : tapes[cur ^ 1][level[b].parent];
-    Interval bx[4], by[4], bz[4], r[4];
     const int m = static_cast<int>(e - b);
-    for (int j = 0; j < m; ++j) {
-      tile_box(pic, level[b + j].x0, level[b + j].y0, size, &bx[j], &by[j]);
-      bz[j] = {0.f, 0.f, false};
-    }
-    w.top.retarget(parent);
-    w.top.eval(bx, by, bz, m, r);
-    Tape* kids[IntervalBatch::kLanes] = {};
-    bool any = false;
-    for (int j = 0; j < m; ++j)
-      if (undecided(w, pic, r[j], level[b + j].x0, level[b + j].y0, size)) kids[j] = &tapes[cur][b + j], any = true;
-    if (any) w.top.specialise_all(kids);
+    int x0s[kChildren], y0s[kChildren];
+    Tape* kids[kChildren];
+    for (int j = 0; j < m; ++j) x0s[j] = level[b + j].x0, y0s[j] = level[b + j].y0, kids[j] = &tapes[cur][b + j];
+    refine_group(w, pic, w.top, parent, x0s, y0s, m, size, kids);
     w.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (int j = 0; j < m; ++j) {
       if (!kids[j]) continue;
@@ -196,20 +238,17 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   auto advance = [&]() noexcept {
     ++stats->levels;
     next.clear();
-    const int half = size / 2;
+    const int part = size / kSplit;
     for (size_t i = 0; i < level.size(); ++i) {
       if (!split[i]) continue;
-      for (int q = 0; q < 4; ++q) {
-        const int x0 = level[i].x0 + (q & 1) * half, y0 = level[i].y0 + (q >> 1) * half;
+      for (int q = 0; q < kChildren; ++q) {
+        const int x0 = level[i].x0 + (q % kSplit) * part, y0 = level[i].y0 + (q / kSplit) * part;
         if (x0 < width && y0 < height) next.push_back({x0, y0, static_cast<uint32_t>(i)});
       }
     }
     level.swap(next);
-    group_start.clear();
-    for (uint32_t i = 0; i < level.size(); ++i)
-      if (i == 0 || level[i].parent != level[i - 1].parent) group_start.push_back(i);
-    group_start.push_back(static_cast<uint32_t>(level.size()));
-    size = half;
+    regroup();
+    size = part;
     first = false;
     cur ^= 1;
     finished = level.empty();
@@ -219,8 +258,8 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
     }
     next_tile.store(0, std::memory_order_relaxed);
   };
-  tapes[cur].resize(1);
-  split.assign(1, 0);
+  tapes[cur].resize(level.size());
+  split.assign(level.size(), 0);
   std::barrier sync(threads, advance);
   auto run = [&](int id) {
     TileWorker& w = *workers[id];
@@ -235,7 +274,7 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   run(0);
   for (std::thread& t : pool) t.join();
   int depth = 0;
-  for (int s = leaf; s < std::max(width, height); s *= 2) ++depth;
+  for (int s = leaf; s < std::max(width, height); s *= kSplit) ++depth;
   stats->levels = depth + 1;
   for (const auto& w : workers) {
     stats->tiles += w->stats.tiles;

@@ -1,5 +1,5 @@
 // Sign pictures of 2D fields by subdividing the screen: the picture's square is split into
-// quarters, level by level; over each tile the tape is run on intervals (eval/interval.hpp),
+// sixteen tiles (four by four), and each of those again, level by level; over each tile the tape is run on intervals (eval/interval.hpp),
 // and a tile whose sign is decided is filled without evaluating a pixel; the others get their
 // tape simplified to the tile (ir/simplify.hpp) and are split again, down to tiles of a few
 // pixels, evaluated point by point with the short tape. Each level's tiles are shared among the
