@@ -167,8 +167,11 @@ TEST(Aov, ThreeDimensionalVmModelsAreClippedToTheirCube) {
 
 std::string cli() { return SDFRAY_BINARY; }
 
+// One directory per test: ctest runs the tests of this file in parallel, and a scene file
+// shared between them could be read while another test rewrites it.
 std::filesystem::path scratch() {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_aov";
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_aov" / (info ? info->name() : "any");
   std::filesystem::create_directories(dir);
   return dir;
 }

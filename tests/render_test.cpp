@@ -234,7 +234,7 @@ TEST(Render, CompiledTapeRendersTheSameBytes) {
       scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
             | smooth_union(box([0.15, 0.5, 0.15]).twist(4), torus(0.4, 0.1).material(blue), 0.2)
                 .translate([-1.2, 0.5, 0]);)");
-    std::vector<uint8_t> ref;
+    Bytes ref;
     for (RenderOptions::Jit jit : {RenderOptions::Jit::Off, RenderOptions::Jit::On})
       for (int threads : {1, 2}) {
         RenderOptions o;
@@ -326,7 +326,7 @@ TEST(Render, GammaEncoding) {
 std::string cli() { return SDFRAY_BINARY; }
 
 TEST(RenderCli, WritesAPngWithItsGamma) {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);
   auto out = dir / "a.png";
   std::filesystem::remove(out);
@@ -342,7 +342,7 @@ TEST(RenderCli, WritesAPngWithItsGamma) {
 }
 
 TEST(RenderCli, ErrorsHaveTheirExitCodes) {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);
   const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
   auto missing = test::run(cli() + " render /nonexistent/x.sdfr -o " + (dir / "m.png").string());
@@ -375,7 +375,7 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
 // --frames N renders N times in one process: the same bytes as one render, the frames' times
 // in the JSON, and a range check.
 TEST(RenderCli, FramesRepeatTheRender) {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);
   auto bytes = [](const std::filesystem::path& p) {
     std::ifstream f(p, std::ios::binary);
@@ -407,7 +407,7 @@ TEST(RenderCli, FramesRepeatTheRender) {
 
 // --stats says whether the tape ran compiled, and why not.
 TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);
   const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
   const std::string base = cli() + " render " + scene + " --width 32 --height 18 --quiet --stats -o " +
@@ -432,7 +432,7 @@ TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
 }
 
 TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
-  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli";
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);
   auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 32 --height 18 " +
                      "--set eye=[0,20,-4] --set max_steps=4 --set relaxation=1 --json --quiet -o " + (dir / "s.png").string());

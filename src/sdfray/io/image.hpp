@@ -4,15 +4,42 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <new>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sdfray {
 
+// An allocator whose value-less construct leaves the bytes as they are: resize() on a vector
+// of bytes then allocates without writing them, for a buffer a renderer fills completely
+// (a sign picture writes every pixel: zeroing 3 MB first was 0.2 ms of a 5 ms frame).
+// assign(n, v) and resize(n, v) still write v.
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() = default;
+  template <class U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+using Bytes = std::vector<uint8_t, UninitAllocator<uint8_t>>;
+
 struct Image8 {
   int width = 0, height = 0;
-  std::vector<uint8_t> rgb;  // row-major, top row first
+  Bytes rgb;  // row-major, top row first (resize() leaves new bytes unwritten)
 };
 
 struct ImageF {

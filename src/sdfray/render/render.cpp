@@ -1030,7 +1030,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   const std::vector<Light> lights = scene.effective_lights();
   result.image.width = s.width;
   result.image.height = s.height;
-  result.image.rgb.assign(static_cast<size_t>(s.width) * s.height * 3, 0);
+  // Sized, not written: sign pictures write every pixel; the other paths zero it first.
+  result.image.rgb.resize(static_cast<size_t>(s.width) * s.height * 3);
   AovImages* aov = nullptr;
   if (opts.aovs != 0) {
     aov = &result.aov;
@@ -1088,6 +1089,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return result;
   }
+  std::fill(result.image.rgb.begin(), result.image.rgb.end(), uint8_t{0});
   if (prune && tape.code.size() >= kPruneFrom) {
     Bounds region;
     if (scene.dim == 2) {
