@@ -884,7 +884,7 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
     float* oh = hi + i * L;
     int32_t* on = nn + i * L;
     int32_t* oc = ch + i * L;
-    store(oc, v8i{} + int32_t{kBoth});
+    // (Only the choosing ops store their choices: the passes after read no others.)
     const size_t ia = size_t(in.a) * L, ib = size_t(in.b) * L, ic = size_t(in.c) * L;
     switch (in.op) {
       // Whole vectors stored (a later load of the lanes from scalar stores would stall).
