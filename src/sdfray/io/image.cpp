@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <spng.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -27,6 +28,19 @@ struct SpngCtx {
 };
 
 }  // namespace
+
+void* allocate_large(size_t bytes) {
+  constexpr size_t kHuge = size_t(2) << 20;
+  const size_t size = (bytes + kHuge - 1) / kHuge * kHuge;
+  void* p = std::aligned_alloc(kHuge, size);
+  if (!p) throw std::bad_alloc();
+#if defined(MADV_HUGEPAGE)
+  madvise(p, size, MADV_HUGEPAGE);  // advice only: without huge pages, ordinary ones
+#endif
+  return p;
+}
+
+void free_large(void* p, size_t) noexcept { std::free(p); }
 
 std::optional<std::string> write_file_atomically(const std::string& path, const void* data, size_t size) {
   std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));

@@ -17,6 +17,13 @@ namespace sdfray {
 // of bytes then allocates without writing them, for a buffer a renderer fills completely
 // (a sign picture writes every pixel: zeroing 3 MB first was 0.2 ms of a 5 ms frame).
 // assign(n, v) and resize(n, v) still write v.
+// Buffers of a megabyte or more are asked for in huge pages where the system has them (one
+// fault per 2 MiB instead of 512: a fresh 1024 x 1024 picture's faults were 2 to 3 ms of a
+// 5 ms frame on a virtual machine).
+void* allocate_large(size_t bytes);
+void free_large(void* p, size_t bytes) noexcept;
+constexpr size_t kLargeBuffer = size_t(1) << 20;
+
 template <class T>
 struct UninitAllocator : std::allocator<T> {
   template <class U>
@@ -26,6 +33,14 @@ struct UninitAllocator : std::allocator<T> {
   UninitAllocator() = default;
   template <class U>
   UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  T* allocate(size_t n) {
+    if (n * sizeof(T) < kLargeBuffer) return std::allocator<T>::allocate(n);
+    return static_cast<T*>(allocate_large(n * sizeof(T)));
+  }
+  void deallocate(T* p, size_t n) noexcept {
+    if (n * sizeof(T) < kLargeBuffer) return std::allocator<T>::deallocate(p, n);
+    free_large(p, n * sizeof(T));
+  }
   template <class U>
   void construct(U* p) noexcept {
     ::new (static_cast<void*>(p)) U;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstring>
 #include <deque>
+#include <mutex>
 #include <thread>
 
 #include "sdfray/eval/batch.hpp"
@@ -47,6 +48,32 @@ struct TileWorker {
   SignPictureStats stats;
   double seconds = 0;
 };
+
+// What a picture's render allocates (the workers' tapes and interval workspaces, the levels'
+// tapes), kept between renders: a picture rendered again (an animation, --frames) starts with
+// every buffer grown, instead of growing them again through page faults (prospero.vm's second
+// and third frames took 8 to 10 ms, the later ones 5.5). Renders running at once each take
+// their own from the pool.
+struct Workspace {
+  std::vector<std::unique_ptr<TileWorker>> workers;
+  std::vector<Tape> tapes[2];
+};
+std::mutex pool_mutex;
+std::vector<std::unique_ptr<Workspace>>& pool() {
+  static std::vector<std::unique_ptr<Workspace>> p;
+  return p;
+}
+std::unique_ptr<Workspace> take_workspace() {
+  std::lock_guard<std::mutex> lock(pool_mutex);
+  if (pool().empty()) return std::make_unique<Workspace>();
+  std::unique_ptr<Workspace> w = std::move(pool().back());
+  pool().pop_back();
+  return w;
+}
+void give_back(std::unique_ptr<Workspace> w) {
+  std::lock_guard<std::mutex> lock(pool_mutex);
+  if (pool().size() < 4) pool().push_back(std::move(w));
+}
 
 void fill(Image8* image, int x0, int y0, int x1, int y1, uint8_t v) {
   for (int y = y0; y < y1; ++y)
@@ -193,13 +220,18 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   } else {
     level.push_back({0, 0, 0});
   }
-  std::vector<Tape> tapes[2];  // this level's tile tapes, and the previous level's
+  std::unique_ptr<Workspace> space = take_workspace();
+  std::vector<Tape>* tapes = space->tapes;  // this level's tile tapes, and the previous level's
   std::vector<uint8_t> split;
   int cur = 0;
   bool first = true, finished = false;
   std::atomic<size_t> next_tile{0};
-  std::vector<std::unique_ptr<TileWorker>> workers;
-  for (int i = 0; i < threads; ++i) workers.push_back(std::make_unique<TileWorker>(tape));
+  std::vector<std::unique_ptr<TileWorker>>& workers = space->workers;
+  while (static_cast<int>(workers.size()) < threads) workers.push_back(std::make_unique<TileWorker>(tape));
+  for (int i = 0; i < threads; ++i) {
+    workers[i]->stats = SignPictureStats{};
+    workers[i]->seconds = 0;
+  }
 
   // The tiles of a level come in groups of siblings: a group's tiles on intervals together,
   // from their parent's tape, and specialised together. At most a pass of IntervalBatch's
@@ -276,7 +308,8 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
   int depth = 0;
   for (int s = leaf; s < std::max(width, height); s *= kSplit) ++depth;
   stats->levels = depth + 1;
-  for (const auto& w : workers) {
+  for (int i = 0; i < threads; ++i) {
+    const auto& w = workers[i];
     stats->tiles += w->stats.tiles;
     stats->decided += w->stats.decided;
     stats->leaves += w->stats.leaves;
@@ -286,6 +319,7 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
     stats->leaf_tape_total += w->stats.leaf_tape_total;
     stats->interval_seconds += w->seconds;
   }
+  give_back(std::move(space));
 }
 
 }  // namespace sdfray
