@@ -11,6 +11,9 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <mutex>
+#include <utility>
+#include <vector>
 
 namespace sdfray {
 
@@ -29,9 +32,37 @@ struct SpngCtx {
 
 }  // namespace
 
+// Freed large buffers are kept (up to kKeptBytes in all) for the next picture of their size:
+// the C library gives aligned blocks this large back to the system at once, and a picture
+// rendered again (an animation, --frames) would fault and zero its pages every time.
+namespace {
+constexpr size_t kHuge = size_t(2) << 20;
+constexpr size_t kKeptBytes = size_t(64) << 20;
+struct KeptBuffers {
+  std::mutex mutex;
+  std::vector<std::pair<void*, size_t>> free;  // (block, rounded size)
+  size_t bytes = 0;
+};
+KeptBuffers& kept() {
+  static KeptBuffers k;
+  return k;
+}
+size_t rounded(size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
+}  // namespace
+
 void* allocate_large(size_t bytes) {
-  constexpr size_t kHuge = size_t(2) << 20;
-  const size_t size = (bytes + kHuge - 1) / kHuge * kHuge;
+  const size_t size = rounded(bytes);
+  {
+    KeptBuffers& k = kept();
+    std::lock_guard<std::mutex> lock(k.mutex);
+    for (size_t i = 0; i < k.free.size(); ++i)
+      if (k.free[i].second == size) {
+        void* p = k.free[i].first;
+        k.free.erase(k.free.begin() + static_cast<std::ptrdiff_t>(i));
+        k.bytes -= size;
+        return p;
+      }
+  }
   void* p = std::aligned_alloc(kHuge, size);
   if (!p) throw std::bad_alloc();
 #if defined(MADV_HUGEPAGE)
@@ -40,7 +71,17 @@ void* allocate_large(size_t bytes) {
   return p;
 }
 
-void free_large(void* p, size_t) noexcept { std::free(p); }
+void free_large(void* p, size_t bytes) noexcept {
+  const size_t size = rounded(bytes);
+  KeptBuffers& k = kept();
+  std::lock_guard<std::mutex> lock(k.mutex);
+  if (k.bytes + size <= kKeptBytes) {
+    k.free.emplace_back(p, size);
+    k.bytes += size;
+    return;
+  }
+  std::free(p);
+}
 
 std::optional<std::string> write_file_atomically(const std::string& path, const void* data, size_t size) {
   std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
