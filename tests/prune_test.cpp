@@ -4,6 +4,7 @@
 // within a fraction of a level with the same hits (a union of a few hundred spheres).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -242,6 +243,38 @@ TEST(Prune, SignPictureTilesAreTheWholeTapesPixels) {
   on.prune = RenderOptions::Prune::On;
   RenderResult ss = render(*l.scene, on);
   EXPECT_FALSE(ss.stats.prune.screen_tiles);
+}
+
+// A sign picture's image is allocated unwritten, and a large one (a megabyte or more) reuses
+// the buffer of the last picture of its size: every pixel must still be written. A picture
+// that is black everywhere, then one that is mostly white at the same size: the second must
+// be the unpruned bytes, with no black left over from the first.
+TEST(Prune, SignPicturesWriteEveryPixelOfAReusedBuffer) {
+  auto picture = [](const std::string& shape) {
+    LoadResult l = load_scene_text("p.sdfr", "render { style: \"sign\", width: 700, height: 520 }\nscene = " + shape + ";\n");
+    EXPECT_TRUE(l) << l.error->format();
+    return *l.scene;
+  };
+  std::string blobs = "circle(0.05)";
+  for (int i = 0; i < 40; ++i)
+    blobs = "(" + blobs + " | circle(0.04).translate([" + std::to_string(-0.9 + 0.045 * i) + ", " +
+            std::to_string(0.5 * std::sin(i)) + "]))";
+  const Scene black = picture("circle(50) | " + blobs), mostly_white = picture(blobs);
+  RenderOptions on, off;
+  on.prune = RenderOptions::Prune::On;
+  off.prune = RenderOptions::Prune::Off;
+  {
+    RenderResult a = render(black, on);
+    ASSERT_TRUE(a.stats.prune.screen_tiles);
+    ASSERT_GE(a.image.rgb.size(), size_t(1) << 20);
+    for (size_t i = 0; i < a.image.rgb.size(); i += 3) ASSERT_EQ(a.image.rgb[i], 0) << i / 3;
+  }
+  RenderResult b = render(mostly_white, on), ref = render(mostly_white, off);
+  ASSERT_TRUE(b.stats.prune.screen_tiles);
+  size_t white = 0;
+  for (size_t i = 0; i < ref.image.rgb.size(); i += 3) white += ref.image.rgb[i] == 255;
+  EXPECT_GT(white, ref.image.rgb.size() / 3 / 2);
+  EXPECT_EQ(b.image.rgb, ref.image.rgb);
 }
 
 }  // namespace
