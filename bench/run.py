@@ -177,7 +177,7 @@ def row_models(runs, tmp):
     for _ in range(runs):
         # Time per frame after loading: the median of frames after the first, in one process.
         ms, jp, rss_p = sdfray_render(pros, f"{tmp}/p.ppm", ["--width", "1024", "--height", "1024", "--threads", "2",
-                                                          "--frames", "9"])
+                                                          "--frames", "21"])
         t_first.append(ms)
         t_p.append(jp["median_frame_seconds"] * 1000.0)
         ms, jn, rss_n = sdfray_render(pros, f"{tmp}/pn.ppm", ["--width", "1024", "--height", "1024", "--threads", "2",

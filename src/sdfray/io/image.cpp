@@ -43,9 +43,11 @@ struct KeptBuffers {
   std::vector<std::pair<void*, size_t>> free;  // (block, rounded size)
   size_t bytes = 0;
 };
+// Never destroyed: an image freed during the program's exit still finds it (and the kept
+// blocks stay reachable from it, not leaked).
 KeptBuffers& kept() {
-  static KeptBuffers k;
-  return k;
+  static KeptBuffers* k = new KeptBuffers;
+  return *k;
 }
 size_t rounded(size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
 }  // namespace
