@@ -1224,13 +1224,12 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
     const v8i emit = lanes & ~decided;
     unsigned e = lane_bits(emit);
     if (!e) continue;
-    alignas(32) int32_t at[L], xa[L], xb[L], xc[L];
-    store(at, count), store(xa, aa), store(xb, ab), store(xc, ac);
-    for (; e; e &= e - 1) {
-      const int k = std::countr_zero(e);
-      dst[k][at[k]] = Instr{in.op, static_cast<uint32_t>(xa[k]), static_cast<uint32_t>(xb[k]),
-                            static_cast<uint32_t>(xc[k]), in.imm};
-    }
+    // Every lane's slot is written, branch-free (a lane that does not emit leaves its count
+    // where it was, so its next instruction overwrites this one); lanes taken one by one
+    // through their bits mispredicted and stalled on the spilled vectors.
+    for (int k = 0; k < L; ++k)
+      dst[k][count[k]] = Instr{in.op, static_cast<uint32_t>(aa[k]), static_cast<uint32_t>(ab[k]),
+                               static_cast<uint32_t>(ac[k]), in.imm};
     count = count - emit;  // each emitting lane's mask is -1
   }
   alignas(32) int32_t n_out[L];
