@@ -348,8 +348,12 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   auto missing = test::run(cli() + " render /nonexistent/x.sdfr -o " + (dir / "m.png").string());
   EXPECT_EQ(missing.status, 66) << missing.out;
   EXPECT_NE(missing.out.find("/nonexistent/x.sdfr: error: cannot open the file"), std::string::npos) << missing.out;
-  auto unwritable = test::run(cli() + " render " + scene + " --width 16 --height 9 -o /nonexistent/dir/out.png");
+  // (Said before rendering: no statistics of a render.)
+  auto unwritable = test::run(cli() + " render " + scene + " --width 16 --height 9 --stats -o /nonexistent/dir/out.png");
   EXPECT_EQ(unwritable.status, 73) << unwritable.out;
+  EXPECT_NE(unwritable.out.find("cannot write \"/nonexistent/dir/out.png\": No such file or directory"), std::string::npos)
+      << unwritable.out;
+  EXPECT_EQ(unwritable.out.find("rays "), std::string::npos) << unwritable.out;
   auto bad_key = test::run(cli() + " render " + scene + " --set epsilom=1e-4 -o " + (dir / "k.png").string());
   EXPECT_EQ(bad_key.status, 64) << bad_key.out;
   EXPECT_NE(bad_key.out.find("unknown setting `epsilom`; did you mean `epsilon`?"), std::string::npos) << bad_key.out;

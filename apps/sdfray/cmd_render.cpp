@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -168,6 +169,22 @@ int run_render(const RenderCliOptions& o) {
     d.exit_code = kExitNoInput;
     return report(d);
   };
+  // An output that cannot be written is reported before the render, not after it: its folder
+  // must exist and be writable (the write itself still reports anything else).
+  {
+    std::error_code ec;
+    std::filesystem::path folder = std::filesystem::path(o.output).parent_path();
+    if (folder.empty()) folder = ".";
+    const char* why = nullptr;
+    if (!std::filesystem::is_directory(folder, ec)) why = std::filesystem::exists(folder, ec) ? "Not a directory" : "No such file or directory";
+    else if (access(folder.c_str(), W_OK) != 0) why = std::strerror(errno);
+    if (why) {
+      Diagnostic d;
+      d.message = fmt::format("cannot write \"{}\": {}", o.output, why);
+      d.exit_code = kExitCantCreate;
+      return report(d);
+    }
+  }
   RenderResult res = render_tape(scene, tape, field.relaxation, ro);
   if (!res.error.empty()) return render_failed(res.error);
   // --frames: the same render again in this process (what persists, the compiled tape, is
