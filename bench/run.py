@@ -190,7 +190,7 @@ def row_models(runs, tmp):
     rows.append(("prospero.vm 1024x1024 sign, pruned, 2 threads (median frame after the first)", f"{mp:.1f}", "1 / -",
                  f"{rss_p:.0f}",
                  f"{inside} inside pixels (expected 132816){'' if inside == 132816 else ' **MISMATCH**'}; "
-                 f"first frame {statistics.median(t_first):.1f} ms; "
+                 f"first frame {statistics.median(t_first):.1f} ms; the runs' medians {min(t_p):.1f} to {max(t_p):.1f} ms; "
                  f"{jp['prune']['cells']} tiles on intervals ({jp['prune'].get('decided', 0)} decided), "
                  f"{build:.0f} ms of intervals per thread, {jp['mean_tape_per_eval']:.1f} instructions per evaluation "
                  f"(tape {jp['tape_size']}); target 5 ms"))
