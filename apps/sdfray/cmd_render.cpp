@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -175,10 +176,13 @@ int run_render(const RenderCliOptions& o) {
     std::error_code ec;
     std::filesystem::path folder = std::filesystem::path(o.output).parent_path();
     if (folder.empty()) folder = ".";
-    const char* why = nullptr;
-    if (!std::filesystem::is_directory(folder, ec)) why = std::filesystem::exists(folder, ec) ? "Not a directory" : "No such file or directory";
-    else if (access(folder.c_str(), W_OK) != 0) why = std::strerror(errno);
-    if (why) {
+    std::string why;
+    const auto st = std::filesystem::status(folder, ec);
+    if (ec) why = ec.message();
+    else if (!std::filesystem::is_directory(st)) why = std::filesystem::exists(st) ? "Not a directory" : "No such file or directory";
+    else if (access(folder.c_str(), W_OK | X_OK) != 0) why = std::strerror(errno);
+    else if (std::filesystem::is_directory(o.output, ec)) why = "Is a directory";
+    if (!why.empty()) {
       Diagnostic d;
       d.message = fmt::format("cannot write \"{}\": {}", o.output, why);
       d.exit_code = kExitCantCreate;

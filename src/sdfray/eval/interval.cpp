@@ -1094,6 +1094,11 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
       if (arity >= 3) raise(in.c, decide, inf), mark(in.c, live);
       continue;
     }
+    if (in.op == Op::Material) {  // the tag passes its ceiling on (it has no choice)
+      raise(in.a, decide, C);
+      mark(in.a, live);
+      continue;
+    }
     int32_t* chp = &choices_[i * L];
     v8i ch = load(chp);
     const v8i both = ch == int32_t{kBoth}, first = ch == int32_t{kFirst}, second = ch == int32_t{kSecond};
@@ -1130,9 +1135,6 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
       case Op::Max:
         raise(in.a, decide & ~second, C);
         raise(in.b, decide & ~first, C);
-        break;
-      case Op::Material:
-        raise(in.a, decide, C);
         break;
       case Op::Select:
         raise(in.a, decide, inf);

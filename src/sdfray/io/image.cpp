@@ -39,6 +39,7 @@ namespace {
 constexpr size_t kHuge = size_t(2) << 20;
 constexpr size_t kKeptBytes = size_t(64) << 20;
 struct KeptBuffers {
+  KeptBuffers() { free.reserve(kKeptBytes / kHuge); }
   std::mutex mutex;
   std::vector<std::pair<void*, size_t>> free;  // (block, rounded size)
   size_t bytes = 0;
@@ -66,7 +67,18 @@ void* allocate_large(size_t bytes) {
       }
   }
   void* p = std::aligned_alloc(kHuge, size);
-  if (!p) throw std::bad_alloc();
+  if (!p) {
+    // The kept blocks of other sizes go back to the system, then once more.
+    KeptBuffers& k = kept();
+    {
+      std::lock_guard<std::mutex> lock(k.mutex);
+      for (auto& [block, n] : k.free) std::free(block);
+      k.free.clear();
+      k.bytes = 0;
+    }
+    p = std::aligned_alloc(kHuge, size);
+    if (!p) throw std::bad_alloc();
+  }
 #if defined(MADV_HUGEPAGE)
   madvise(p, size, MADV_HUGEPAGE);  // advice only: without huge pages, ordinary ones
 #endif
@@ -77,7 +89,8 @@ void free_large(void* p, size_t bytes) noexcept {
   const size_t size = rounded(bytes);
   KeptBuffers& k = kept();
   std::lock_guard<std::mutex> lock(k.mutex);
-  if (k.bytes + size <= kKeptBytes) {
+  // (The list's room is reserved: keeping a block never allocates, so this cannot throw.)
+  if (k.bytes + size <= kKeptBytes && k.free.size() < k.free.capacity()) {
     k.free.emplace_back(p, size);
     k.bytes += size;
     return;

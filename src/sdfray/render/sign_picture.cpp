@@ -290,7 +290,7 @@ void render_sign_picture(const Tape& tape, const std::vector<float>& xs, const s
     }
     next_tile.store(0, std::memory_order_relaxed);
   };
-  tapes[cur].resize(level.size());
+  if (tapes[cur].size() < level.size()) tapes[cur].resize(level.size());  // (grown only: the pool keeps them)
   split.assign(level.size(), 0);
   std::barrier sync(threads, advance);
   auto run = [&](int id) {
