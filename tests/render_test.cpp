@@ -354,6 +354,10 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   EXPECT_NE(unwritable.out.find("cannot write \"/nonexistent/dir/out.png\": No such file or directory"), std::string::npos)
       << unwritable.out;
   EXPECT_EQ(unwritable.out.find("rays "), std::string::npos) << unwritable.out;
+  std::filesystem::create_directories(dir / "folder.png");
+  auto folder = test::run(cli() + " render " + scene + " --width 16 --height 9 -o " + (dir / "folder.png").string());
+  EXPECT_EQ(folder.status, 73) << folder.out;
+  EXPECT_NE(folder.out.find("folder.png\": Is a directory"), std::string::npos) << folder.out;
   auto bad_key = test::run(cli() + " render " + scene + " --set epsilom=1e-4 -o " + (dir / "k.png").string());
   EXPECT_EQ(bad_key.status, 64) << bad_key.out;
   EXPECT_NE(bad_key.out.find("unknown setting `epsilom`; did you mean `epsilon`?"), std::string::npos) << bad_key.out;
