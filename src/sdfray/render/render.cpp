@@ -213,7 +213,7 @@ class PacketField {
 
 // Whether the ray from p along d stays outside the box: p outside it, and the ray does not
 // meet it ahead (slabs, with the box's faces counted in).
-bool misses_box(const Bounds& b, vec3 p, vec3 d) {
+[[gnu::always_inline]] inline bool misses_box(const Bounds& b, vec3 p, vec3 d) {
   if (p.x >= b.lo.x && p.x <= b.hi.x && p.y >= b.lo.y && p.y <= b.hi.y && p.z >= b.lo.z && p.z <= b.hi.z)
     return false;
   float t0 = 0.f, t1 = std::numeric_limits<float>::infinity();
