@@ -643,6 +643,92 @@ TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
   EXPECT_LT(ceilings * 4, plain);
 }
 
+// Capped tapes (specialise(out, cap)): over the box they compute min(f, cap) of the whole
+// tape's f, bit for bit, and f's material wherever f < cap; they are never longer than the
+// uncapped tapes (but for the min with the cap), and lower caps make them shorter. Chains of 200 small spheres, joined by
+// min and by smooth unions, seen from boxes of several sizes near the chain.
+TEST(Conformance, CappedTapesComputeTheCappedField) {
+  std::mt19937 rng(seed(12));
+  for (int smooth = 0; smooth < 2; ++smooth) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    constexpr int kSpheres = 200;
+    std::vector<vec3> centre;
+    vec3 c{0, 0, 0}, heading{1, 0, 0};
+    Sym acc;
+    for (int i = 0; i < kSpheres; ++i) {
+      heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
+      c = c + heading * 0.03f;
+      centre.push_back(c);
+      Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
+      Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
+      acc = i == 0 ? d : smooth ? smooth_min(acc, d, Sym(0.026f)) : min(acc, d);
+    }
+    const Tape t = b.finish(acc.id, 3);
+    IntervalEvaluator iv(t);
+    IntervalBatch batch(t);
+    PointEvaluator full(t);
+    const float kCaps[3] = {0.005f, 0.02f, 0.08f};
+    size_t uncapped = 0, capped[3] = {0, 0, 0}, below = 0, at_cap = 0;
+    Tape exact, mine, theirs;
+    for (int box = 0; box < 40; ++box) {
+      const vec3 o = centre[static_cast<size_t>(gen.u(0, kSpheres - 1))];
+      // Half the boxes at the surface, half a little off it (where the exact tape keeps
+      // every sphere that may be nearest somewhere in the box).
+      const vec3 m = o + normalize(vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)}) *
+                             (box % 2 ? gen.u(0.f, 0.05f) : gen.u(0.07f, 0.15f));
+      const float h = gen.u(0.005f, 0.03f);
+      Interval bx[3] = {{m.x - h, m.x + h, false}, {m.y - h, m.y + h, false}, {m.z - h, m.z + h, false}};
+      iv.eval(bx[0], bx[1], bx[2]);
+      iv.specialise(&exact);
+      uncapped += exact.size();
+      for (int ci = 0; ci < 3; ++ci) {
+        const float cap = kCaps[ci];
+        iv.eval(bx[0], bx[1], bx[2]);
+        iv.specialise(&theirs, cap);
+        ASSERT_LE(theirs.size(), exact.size() + 2);  // at most the min with the cap more
+        capped[ci] += theirs.size();
+        // The batch, the box in every lane under the same cap: the same tape.
+        Interval xs[8], ys[8], zs[8], outs[8];
+        float caps[8];
+        for (int k = 0; k < 8; ++k) xs[k] = bx[0], ys[k] = bx[1], zs[k] = bx[2], caps[k] = cap;
+        batch.eval(xs, ys, zs, 8, outs);
+        batch.specialise(3, &mine);
+        EXPECT_EQ(mine.to_text(), exact.to_text());
+        batch.eval(xs, ys, zs, 8, outs);
+        Tape* one[8] = {nullptr, nullptr, nullptr, nullptr, nullptr, &mine, nullptr, nullptr};
+        batch.specialise_all(one, caps);
+        ASSERT_EQ(mine.to_text(), theirs.to_text()) << "cap " << cap;
+        PointEvaluator part(theirs);
+        for (int k = 0; k < 64; ++k) {
+          const vec3 p{sample(bx[0], rng), sample(bx[1], rng), sample(bx[2], rng)};
+          MaterialSample ma, mb;
+          const float va = full.eval_material(p, &ma), vb = part.eval_material(p, &mb);
+          ASSERT_TRUE(same(std::min(va, cap), vb)) << show(va) << " capped at " << show(cap) << " vs " << show(vb);
+          if (va < cap) {
+            expect_same_material(ma, mb, "material below the cap");
+            ++below;
+          } else {
+            ++at_cap;
+          }
+        }
+      }
+    }
+    std::fprintf(stderr, "%s chain: %zu instructions per box, capped at %g / %g / %g: %zu / %zu / %zu\n",
+                 smooth ? "smooth" : "sharp", uncapped / 40, kCaps[0], kCaps[1], kCaps[2], capped[0] / 40,
+                 capped[1] / 40, capped[2] / 40);
+    EXPECT_GT(below, 1000u);  // both sides of the cap were sampled
+    EXPECT_GT(at_cap, 1000u);
+    // A low cap keeps less: about half of the sharp chain (measured 35 to 38 instructions a
+    // box against 73 to 86 over seven seeds), a quarter to a half less of the smooth one
+    // (whose blends reach further).
+    if (smooth) EXPECT_LT(capped[0] * 8, uncapped * 7);
+    else EXPECT_LT(capped[0] * 3, uncapped * 2);
+    EXPECT_LE(capped[0], capped[1]);
+    EXPECT_LE(capped[1], capped[2]);
+  }
+}
+
 // IntervalBatch, the eight-box evaluator: for every box, the enclosure IntervalEvaluator gives
 // (bounds bit for bit, the NaN flag) and the tape its specialise() gives, instruction for
 // instruction: every opcode as op(x, y, z) and op(x, x, z) (the squares) on random boxes with
@@ -683,6 +769,24 @@ int check_batch(const Tape& t, const Interval (*box)[3], int n, const char* what
       EXPECT_EQ(all[k].to_text(), theirs[k].to_text()) << what << " all lanes, lane " << k << "\n" << t.to_text();
       if (all[k].to_text() != theirs[k].to_text()) return 0;
     }
+  }
+  // Under caps (every third lane uncapped; the others at the middle of their enclosure): the
+  // tapes of the evaluator's specialise(out, cap).
+  float caps[IntervalBatch::kLanes];
+  for (int k = 0; k < n; ++k) {
+    const Interval& r = out[k];
+    const bool finite = std::isfinite(r.lo) && std::isfinite(r.hi);
+    caps[k] = k % 3 == 2 ? IntervalEvaluator::kNoCap : finite ? 0.5f * r.lo + 0.5f * r.hi : 0.25f;
+    outs[k] = &all[k];
+  }
+  batch.eval(x, y, z, n, out);
+  batch.specialise_all(outs, caps);
+  for (int k = 0; k < n; ++k) {
+    one.eval(x[k], y[k], z[k]);
+    one.specialise(&theirs[k], caps[k]);
+    EXPECT_EQ(all[k].to_text(), theirs[k].to_text()) << what << " capped at " << show(caps[k]) << ", lane " << k
+                                                     << "\n" << t.to_text();
+    if (all[k].to_text() != theirs[k].to_text()) return 0;
   }
   return n;
 }

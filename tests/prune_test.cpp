@@ -101,6 +101,52 @@ TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
   }
 }
 
+// Capped cells (SpatialOptions::cap_per_side): each cell's tape computes min(f, cap) for its
+// cell's cap, so at every point it is at most the whole tape's f, and exactly f (bit for bit,
+// with its material) wherever f is below the least cap; built on any number of threads, the
+// same index. The caps drop what can only matter far from the surface: shorter tapes.
+TEST(Prune, CappedCellTapesAreExactNearTheSurfaceAndBelowElsewhere) {
+  Scene s = test::must_load(sphere_scene(300, 64, 36));
+  Tape tape = compile(s);
+  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  SpatialOptions capped = SpatialOptions::for_dim(3);
+  capped.cap_per_side = 0.25f;
+  capped.cap_floor = 0.01f;
+  SpatialField exact(tape, region, 3, SpatialOptions::for_dim(3));
+  SpatialField field(tape, region, 3, capped);
+  EXPECT_EQ(field.stats().cap_per_side, 0.25f);
+  EXPECT_EQ(exact.stats().cap_per_side, 0.f);
+  PointEvaluator whole(tape);
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> u(-1.3f, 1.3f);
+  size_t near = 0, lowered = 0;
+  for (int i = 0; i < 40000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    PointEvaluator pe(field.tape(field.tape_at(p.x, p.y, p.z)));
+    MaterialSample a, b;
+    const float fa = whole.eval_material(p, &a), fb = pe.eval_material(p, &b);
+    ASSERT_LE(fb, fa) << p.x << " " << p.y << " " << p.z;
+    if (fa < capped.cap_floor) {
+      ++near;
+      ASSERT_EQ(fa, fb) << p.x << " " << p.y << " " << p.z;
+      ASSERT_EQ(a.id, b.id);
+      ASSERT_EQ(a.other, b.other);
+      ASSERT_EQ(a.weight, b.weight);
+    }
+    lowered += fb < fa;
+  }
+  EXPECT_GT(near, 800u);      // inside the spheres and near them (measured 1,280)
+  EXPECT_GT(lowered, 2000u);  // the caps are at work
+  // Shorter tapes than the exact cells' (measured: 44 against 71 instructions a leaf).
+  EXPECT_LT(field.stats().mean_leaf_size * 4, exact.stats().mean_leaf_size * 3);
+  SpatialOptions three = capped;
+  three.threads = 3;
+  SpatialField parallel(tape, region, 3, three);
+  ASSERT_EQ(parallel.tape_count(), field.tape_count());
+  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
+  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+}
+
 TEST(Prune, DecidedSignsAreRight) {
   Scene s = test::must_load("scene = circle(0.5) | box([0.3, 0.2]).translate([0.6, 0.1]) | circle(0.2).translate([-0.7, -0.5]);");
   Tape tape = compile(s);
@@ -136,6 +182,7 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   RenderResult whole = render_with(s, RenderOptions::Prune::Off);
   ASSERT_TRUE(pruned.stats.pruned);
   ASSERT_FALSE(whole.stats.pruned);
+  EXPECT_EQ(pruned.stats.prune.cap_per_side, 0.25f);  // hard shadows: capped cells
   EXPECT_GT(pruned.stats.prune.empty, 100u);  // cells crossed without evaluating
   // Crossing empty cells changes where the steps fall, not what they find: the same image
   // within a small fraction of a level, hits within epsilon of each other, and the same way
@@ -164,6 +211,34 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   Scene small = test::must_load(sphere_scene(4, 32, 18));
   ASSERT_LT(compile(small).code.size(), 1024u);
   EXPECT_FALSE(render(small, automatic).stats.pruned);
+}
+
+// Cells are capped only where nothing reads the field away from the surface: not for soft
+// shadows (their penumbra), ambient occlusion, or the f picture.
+TEST(Prune, CellsAreCappedOnlyWhereTheFieldIsReadNearTheSurfaceAlone) {
+  Scene s = test::must_load(sphere_scene(120, 32, 18));
+  RenderOptions o;
+  o.prune = RenderOptions::Prune::On;
+  auto cap = [&](const Scene& sc, const RenderOptions& ro) {
+    const RenderResult r = render(sc, ro);
+    EXPECT_TRUE(r.stats.pruned);
+    return r.stats.prune.cap_per_side;
+  };
+  EXPECT_EQ(cap(s, o), 0.25f);
+  Scene none = s;
+  none.render.shadows = ShadowMode::None;
+  EXPECT_EQ(cap(none, o), 0.25f);
+  Scene soft = s;
+  soft.render.shadows = ShadowMode::Soft;
+  EXPECT_EQ(cap(soft, o), 0.f);
+  Scene ao = s;
+  ao.render.ao = 0.5f;
+  EXPECT_EQ(cap(ao, o), 0.f);
+  RenderOptions f = o;
+  f.aovs = aov_bit(Aov::F);
+  EXPECT_EQ(cap(s, f), 0.f);
+  f.aovs = aov_bit(Aov::Depth) | aov_bit(Aov::Normal);
+  EXPECT_EQ(cap(s, f), 0.25f);
 }
 
 TEST(Prune, ProsperoSignPictureIsTheUnprunedOne) {

@@ -274,7 +274,8 @@ int run_render(const RenderCliOptions& o) {
       j["prune"] = {{"cells", st.prune.cells}, {"leaves", st.prune.leaves}, {"tapes", st.prune.tapes},
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
                     {"build_seconds", st.prune.seconds},
-                    {"method", st.prune.screen_tiles ? "tiles" : "cells"}, {"decided", st.prune.empty}};
+                    {"method", st.prune.screen_tiles ? "tiles" : "cells"}, {"decided", st.prune.empty},
+                    {"cap_per_side", st.prune.cap_per_side}};
     j["jit"] = st.jit;
     j["jit_seconds"] = st.jit_seconds;
     j["relaxation"] = field.relaxation;
@@ -299,9 +300,12 @@ int run_render(const RenderCliOptions& o) {
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
     else if (st.pruned)
       s += fmt::format("pruning   {} cells (depth {}), {} distinct tapes, {:.1f} instructions per leaf on average, "
-                       "built in {:.1f} ms; {:.1f} instructions per evaluation\n",
+                       "built in {:.1f} ms; {:.1f} instructions per evaluation; {}\n",
                        st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
-                       st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
+                       st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0,
+                       st.prune.cap_per_side > 0.f
+                           ? fmt::format("cells capped at {:g} of their side", st.prune.cap_per_side)
+                           : std::string("exact cells"));
     else
       s += "pruning   none: the whole tape everywhere\n";
     if (st.jit)

@@ -555,16 +555,25 @@ void smooth_min_ceilings(float C, const Interval& A, const Interval& B, const In
   }
 }
 
+// The end of a tape specialised under a cap: min(f, cap), unless f's enclosure lies below it
+// (then f never reaches the cap and the tape is exact as it is).
+void append_cap(Tape* out, const Interval& f, float cap) {
+  if (!(cap < kInf) || out->code.empty() || (!f.maybe_nan && f.hi < cap)) return;
+  const uint32_t top = static_cast<uint32_t>(out->code.size() - 1);
+  out->code.push_back(Instr{Op::Const, 0, 0, 0, cap});
+  out->code.push_back(Instr{Op::Min, top, top + 1, 0, 0.f});
+}
+
 }  // namespace
 
-void IntervalEvaluator::drop_irrelevant() {
+void IntervalEvaluator::drop_irrelevant(float cap) {
   const auto& code = tape_->code;
   const size_t n = code.size();
   if (n == 0 || slots_.size() != n) return;
   // ceiling_[i]: values of instruction i at or above it do not change the output (nor its
   // material); -inf: not used by anything live.
   ceiling_.assign(n, -kInf);
-  ceiling_[n - 1] = kInf;
+  ceiling_[n - 1] = cap;
   // live_[i]: the simplified tape needs instruction i (the output, every argument of a kept
   // instruction, the chosen argument of a decided choice); a node's choice is final once it
   // has been visited, so its arguments are marked then.
@@ -641,8 +650,8 @@ void IntervalEvaluator::drop_irrelevant() {
   }
 }
 
-void IntervalEvaluator::specialise(Tape* out) {
-  drop_irrelevant();
+void IntervalEvaluator::specialise(Tape* out, float cap) {
+  drop_irrelevant(cap);
   const auto& code = tape_->code;
   const size_t n = code.size();
   out->dim = tape_->dim;
@@ -673,6 +682,7 @@ void IntervalEvaluator::specialise(Tape* out) {
     out->code.push_back(e);
     alias_[i] = count++;
   }
+  append_cap(out, slots_[n - 1], cap);
 }
 
 // ---- IntervalBatch -------------------------------------------------------------------------
@@ -1053,7 +1063,7 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
 // IntervalEvaluator::drop_irrelevant for the eight lanes at once: the same ceilings and
 // choices, each lane's `live` and `ceiling` a lane of a vector (lanes that do not need an
 // instruction leave it alone, as the scalar pass skips it).
-void IntervalBatch::drop_irrelevant(unsigned wanted) {
+void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
   constexpr int L = kLanes;
   const auto& code = tape_->code;
   const size_t len = code.size();
@@ -1063,6 +1073,8 @@ void IntervalBatch::drop_irrelevant(unsigned wanted) {
   live_bits_.assign(len, 0);
   const v8f inf = splat(kInf), ninf = splat(-kInf);
   store(&ceil_[(len - 1) * L], inf);
+  if (caps)
+    for (int k = 0; k < n_; ++k) ceil_[(len - 1) * L + k] = caps[k];
   for (int k = 0; k < L; ++k) live_[(len - 1) * L + k] = ((wanted >> k) & 1u) ? -1 : 0;
   float* cl = ceil_.data();
   int32_t* lv = live_.data();
@@ -1178,7 +1190,7 @@ void IntervalBatch::specialise(int k, Tape* out) {
   specialise_all(outs);
 }
 
-void IntervalBatch::specialise_all(Tape* const* outs) {
+void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
   constexpr int L = kLanes;
   const auto& code = tape_->code;
   const size_t len = code.size();
@@ -1190,7 +1202,7 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
       outs[k]->code.clear();
     }
   if (len == 0 || !wanted) return;
-  drop_irrelevant(wanted);
+  drop_irrelevant(wanted, caps);
   // IntervalEvaluator::specialise's forward pass, for the wanted lanes together: a decided
   // choice stands for its chosen argument, every other needed instruction is emitted with its
   // arguments renumbered.
@@ -1237,7 +1249,10 @@ void IntervalBatch::specialise_all(Tape* const* outs) {
   alignas(32) int32_t n_out[L];
   store(n_out, count);
   for (int k = 0; k < L; ++k)
-    if ((wanted >> k) & 1u) outs[k]->code.assign(dst[k], dst[k] + n_out[k]);
+    if ((wanted >> k) & 1u) {
+      outs[k]->code.assign(dst[k], dst[k] + n_out[k]);
+      if (caps) append_cap(outs[k], lane(static_cast<uint32_t>(len - 1), k), caps[k]);
+    }
 }
 
 }  // namespace sdfray

@@ -58,11 +58,17 @@ class IntervalEvaluator {
   // simplified tape still computes the whole tape's float, and its material, at every point
   // of the box. This is what shortens long chains of unions, where the interval of a prefix
   // overlaps everything but only its part near the box can win.
-  void drop_irrelevant();
-  // drop_irrelevant(), then the tape simplified over the choices into *out (not the tape
+  //
+  // `cap` (finite): the output itself only matters below it, as if the tape ended in
+  // min(f, cap); the tape then also drops what can only matter at or above the cap.
+  void drop_irrelevant(float cap = kNoCap);
+  // drop_irrelevant(cap), then the tape simplified over the choices into *out (not the tape
   // evaluated): the same tape as Simplifier::run gives over choices(), in one forward pass,
-  // the backward pass's needed instructions serving as its liveness.
-  void specialise(Tape* out);
+  // the backward pass's needed instructions serving as its liveness. With a finite cap that
+  // the output's enclosure reaches, the tape ends in min(..., cap): over the box it computes
+  // min(f, cap) of the whole tape's f, bit for bit (f where f < cap, cap elsewhere).
+  void specialise(Tape* out, float cap = kNoCap);
+  static constexpr float kNoCap = std::numeric_limits<float>::infinity();
 
  private:
   const Tape* tape_;
@@ -90,8 +96,8 @@ class IntervalBatch {
   // simplified tape) into *out.
   void specialise(int k, Tape* out);
   // The same for every box k < n of the last eval whose outs[k] is not null, in one backward
-  // and one forward pass for them all.
-  void specialise_all(Tape* const* outs);
+  // and one forward pass for them all; caps[k] (when caps is given) as IntervalEvaluator's cap.
+  void specialise_all(Tape* const* outs, const float* caps = nullptr);
 
  private:
   const Tape* tape_;
@@ -101,7 +107,7 @@ class IntervalBatch {
   std::vector<int32_t> choices_;  // the same layout
   // The ceilings (IntervalEvaluator::drop_irrelevant) of the lanes in `wanted` (a bit each),
   // in one backward pass; live_bits_[i]: the lanes that need instruction i.
-  void drop_irrelevant(unsigned wanted);
+  void drop_irrelevant(unsigned wanted, const float* caps);
   Interval lane(uint32_t i, int k) const {
     const size_t j = size_t(i) * kLanes + static_cast<size_t>(k);
     return {lo_[j], hi_[j], nan_[j] != 0};

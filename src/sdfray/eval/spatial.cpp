@@ -88,6 +88,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
   stats_.mean_leaf_size = b.tape_leaves ? static_cast<double>(b.leaf_total) / static_cast<double>(b.tape_leaves) : 0.0;
+  stats_.cap_per_side = options.cap_per_side > 0.f ? options.cap_per_side : 0.f;
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -117,7 +118,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   // One builder: the top of the tree (writing the grid's cells, the field's leaves and tapes)
   // or a subtree (its own; tape ids are local, 0 still the whole tape).
   struct Ctx {
-    explicit Ctx(const Tape& full) : iv(full), iv_tape(&full) {}
+    explicit Ctx(const Tape& full) : iv(full) {}
     IntervalEvaluator iv;
     // Per depth, the tapes of a cell's children (the first also a cell's own, evaluated on
     // its own); a deque, so that growing it moves no tape in use.
@@ -134,12 +135,6 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     size_t stored = 0, stored_limit = 0, leaf_total = 0, tape_leaves = 0, empty = 0;
     bool starved = false;  // a split was refused for the budget of stored instructions
     int depth = 0;
-    void release() {
-      batches.clear();
-      scratch.clear();
-      iv = IntervalEvaluator(*iv_tape);
-    }
-    const Tape* iv_tape = nullptr;
     uint32_t intern(const Tape& t) {
       const uint64_t k = hash_of(t);
       for (auto [it, end] = index->equal_range(k); it != end; ++it)
@@ -199,6 +194,14 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   auto needs_no_tape = [&](const Interval& r) {
     return !r.maybe_nan && (r.lo > options.skip_above || (dim_ == 3 && r.hi < 0.f));
   };
+  // The cap of a cell's tape at this depth (SpatialOptions::cap_per_side): infinite without.
+  auto cap_at = [&](int depth) {
+    if (!(options.cap_per_side > 0.f)) return IntervalEvaluator::kNoCap;
+    float side = cell[0];
+    for (int a = 1; a < dim_; ++a) side = std::min(side, cell[a]);
+    side *= static_cast<float>(1u << (depth_max - depth));
+    return std::max(options.cap_per_side * side, options.cap_floor);
+  };
   // `given_r`: the cell's interval, evaluated with its siblings' from their parent's tape (a
   // cell's children are evaluated together), and `given` its tape, specialised with theirs
   // (null where needs_no_tape); or null: the cell is evaluated here on its own.
@@ -231,7 +234,7 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // scratch tape (capacities are reused from cell to cell; the children use the next level's).
     if (c.scratch.size() <= static_cast<size_t>(depth)) c.scratch.resize(depth + 1);
     Tape* own = given ? given : &c.scratch[depth][0];
-    if (!given_r) iv.specialise(own);  // the choices, the ceilings, and the simplified tape
+    if (!given_r) iv.specialise(own, cap_at(depth));  // the choices, the ceilings, the simplified tape
     // A cell evaluated with its siblings but given no tape (needs_no_tape) becomes a leaf
     // with a tape already stored; it stands for its parent's here.
     const Tape& mine = given_r && !given ? parent : *own;
@@ -322,7 +325,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       }
       batch->eval(bx, by, bz, fan, rs);
       for (int k = 0; k < fan; ++k) kids[k] = needs_no_tape(rs[k]) ? nullptr : &c.scratch[depth + 1][k];
-      batch->specialise_all(kids);
+      float caps[8];
+      std::fill(caps, caps + 8, cap_at(depth + 1));
+      batch->specialise_all(kids, caps);
     }
     for (int k = 0; k < fan; ++k) {
       const int child_stale = shrank_much || depth < options.min_depth ? 0 : stale + 1;
@@ -357,6 +362,14 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   for (int round = 0; round < kRounds && !todo.empty(); ++round) {
     std::atomic<size_t> next{0};
     auto run = [&] {
+      // This thread's workspaces, lent to each of its subtrees in turn: sized for the longest
+      // tape once, instead of allocated (and faulted in page by page) for every subtree.
+      Ctx work(b.full);
+      auto lend = [&](Ctx& c) {
+        std::swap(c.iv, work.iv);
+        std::swap(c.scratch, work.scratch);
+        std::swap(c.batches, work.batches);
+      };
       for (size_t q; (q = next.fetch_add(1)) < todo.size();) {
         const size_t k = todo[q];
         const Task& tk = tasks[k];
@@ -370,8 +383,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         c->own_cells.resize(1);
         // A parent tape the head already stored keeps its id, marked as the field's.
         uint32_t pid = tk.parent_id == UINT32_MAX ? UINT32_MAX : tk.parent_id | kGlobalId;
+        lend(*c);
         build(build, *c, 0, tk.i, tk.depth, tk.stale, *tk.parent, &pid, tk.cells, nullptr, nullptr);
-        c->release();  // the workspaces: only the cells, leaves and tapes are merged
+        lend(*c);  // back: only the cells, leaves and tapes are merged
         done[k] = std::move(c);
       }
     };

@@ -43,6 +43,15 @@ struct SpatialOptions {
   // cell): small enough that no surface can be stepped over (the field is above skip_above on
   // the exit face; keep this under skip_above / L).
   float skip_nudge = 0.f;
+  // Capped cells (3D marching): when positive, a cell's tape computes min(f, cap) instead of
+  // f, with cap = max(cap_per_side * the cell's smallest side, cap_floor): exact wherever
+  // f < cap, and a lower bound of f elsewhere (a shorter safe step). The tape then keeps only
+  // what can matter below the cap: the shapes near the cell, not every shape that could be
+  // nearest somewhere in it. Only for consumers that need f exactly near the surface alone
+  // (hits, normals, hard shadows), not for soft shadows, occlusion or pictures of f; keep
+  // cap_floor above the hit threshold plus the normals' offset.
+  float cap_per_side = 0.f;
+  float cap_floor = 0.f;
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
     if (dim == 2) {
@@ -66,6 +75,7 @@ struct SpatialStats {
   double mean_leaf_size = 0;  // instructions, over the leaves with tapes of their own (not empty or inside)
   int depth = 0;
   double seconds = 0;  // to build
+  float cap_per_side = 0;  // the cells' caps (SpatialOptions::cap_per_side); 0: exact cells
   // Pruned per screen tile (render/sign_picture.hpp) rather than by this index: cells are the
   // tiles run on intervals, empty the tiles their interval decided, depth the levels.
   bool screen_tiles = false;

@@ -1125,6 +1125,19 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         // a quarter of a step of epsilon beyond it (less than the distance to any surface).
         so.skip_above = s.epsilon;
         so.skip_nudge = 0.25f * s.epsilon * std::min(relaxation, 1.f);
+        // Capped cells (SpatialOptions::cap_per_side) where only hits, normals and hard
+        // shadows read the field: their values near the surface are exact, and elsewhere a
+        // lower bound is a safe (shorter) step. Soft shadows, occlusion and the f picture
+        // read the field away from the surface, so they keep exact cells.
+        if (s.shadows != ShadowMode::Soft && !(s.ao > 0.f) && !(aov && aov->has(Aov::F))) {
+          // A quarter of the cell: rays cross a capped cell in a few steps. Capped tapes shrink
+          // faster, so leaves may be longer (fewer levels to build). On 10,000 random spheres
+          // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so.
+          so.cap_per_side = 0.25f;
+          so.leaf_size = 256;
+          // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon + h).
+          so.cap_floor = 2.f * (s.epsilon + s.normal_h);
+        }
       }
       // A finite shape is indexed finely within its bounds, the rest of the view coarsely.
       Bounds outer = region;
