@@ -75,6 +75,8 @@ OpCase case_for(Op op) {
     case Op::Mod:
     case Op::Material:
     case Op::MulAdd:
+    case Op::AddImm:
+    case Op::Length3:
     case Op::Atan:
     case Op::Tan:
       return {true, -10.f, 10.f};
@@ -213,7 +215,7 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       }
       continue;
     }
-    const float imm = op == Op::Material ? 3.f : 0.f;
+    const float imm = op == Op::Material ? 3.f : op == Op::AddImm ? -0.75f : 0.f;
     Tape t = single_op(op, imm);
     for (int i = 0; i < n; ++i) {
       x[i] = args[start + i][0];
@@ -376,6 +378,10 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
     };
     Instr in{op, arg(), arg(), arg(), 0.f};
     if (op == Op::Material) in.imm = float(std::uniform_int_distribution<int>(2, 9)(rng));
+    if (op == Op::AddImm)
+      in.imm = std::uniform_int_distribution<int>(0, 5)(rng) == 0
+                   ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
+                   : u(rng);
     t.code.push_back(in);
   }
   return t;
@@ -855,7 +861,7 @@ TEST(Conformance, SimplifyKeepsOutputAndMaterial) {
   SimplifyStats st;
   const Tape s = simplify(t, iv.choices(), &st);
   EXPECT_EQ(st.decided, 1u);
-  ASSERT_EQ(s.size(), 4u);  // x, 1, x - 1 (an add of -1), material
+  ASSERT_EQ(s.size(), 3u);  // x, x - 1 (an add of -1, fused), material
   EXPECT_EQ(s.code.back().op, Op::Material);
   EXPECT_EQ(s.code.back().imm, 5.f);
   MaterialSample m;

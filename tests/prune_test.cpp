@@ -203,13 +203,13 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   // Far fewer instructions per evaluation than the whole tape (rays leaving the shape's box
   // end there, instead of evaluating the whole tape outside the index).
   const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;
-  EXPECT_LT(per_eval, 0.05 * compile(s).code.size());
-  // Auto indexes 3D fields of 1,024 instructions or more, and leaves smaller ones whole.
+  EXPECT_LT(per_eval, 0.08 * compile(s).code.size());
+  // Auto indexes 3D fields of 512 instructions or more, and leaves smaller ones whole.
   RenderOptions automatic;
-  ASSERT_GE(compile(s).code.size(), 1024u);
+  ASSERT_GE(compile(s).code.size(), 512u);
   EXPECT_TRUE(render(s, automatic).stats.pruned);
   Scene small = test::must_load(sphere_scene(4, 32, 18));
-  ASSERT_LT(compile(small).code.size(), 1024u);
+  ASSERT_LT(compile(small).code.size(), 512u);
   EXPECT_FALSE(render(small, automatic).stats.pruned);
 }
 

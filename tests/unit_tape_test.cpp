@@ -2,6 +2,7 @@
 // subexpressions, dead code) and the material ids followed through min/max and smooth blends.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -42,6 +43,7 @@ bool adds_constant_to_var(const Tape& t) {
     return t.code[i].op == Op::Const && t.code[i].imm != 0.f;
   };
   for (const Instr& in : t.code) {
+    if (in.op == Op::AddImm && is_var(in.a) && in.imm != 0.f) return true;  // x + c, fused
     if (in.op != Op::Add && in.op != Op::Sub) continue;
     if ((is_var(in.a) && is_nonzero_const(in.b)) || (is_var(in.b) && is_nonzero_const(in.a)))
       return true;
@@ -103,8 +105,9 @@ TEST(UnitTapePasses, ConstantArgumentsAreFolded) {
   const Tape t = tape_of("box([2 * 0.25, 1, 1])");
   EXPECT_EQ(t.count(Op::Mul), 0u) << t.to_text();
   const std::string text = t.to_text();
-  EXPECT_NE(text.find("const -0.5\n"), std::string::npos) << text;
-  EXPECT_EQ(text.find("const 0.25\n"), std::string::npos) << text;
+  // |p| - 0.5 * size: the folded half-size, added as an immediate.
+  EXPECT_NE(text.find(" -0.5\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find(" 0.25\n"), std::string::npos) << text;
   EXPECT_EQ(text.find("const 2\n"), std::string::npos) << text;
   EXPECT_EQ(t.to_text(), tape_of("box([0.5, 1, 1])").to_text());
 }
@@ -129,7 +132,7 @@ TEST(UnitTapePasses, BuilderFoldsConstantInstructions) {
   ExprPtr e = op2(Op::Add, x, op2(Op::Mul, op2(Op::Add, k(2), k(3)), k(4)));
   ShapePtr s = make_field(3, e, 1.f, true);
   const Tape t = lower(*s);
-  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 const 20\n_2 add _0 _1\n");
+  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 add-imm _0 20\n");
   PointEvaluator pe(t);
   EXPECT_FLOAT_EQ(pe.eval({1.5f, 0, 0}), 21.5f);
 
@@ -164,7 +167,7 @@ TEST(UnitTapePasses, ZeroTimesXIsNotFolded) {
 
 TEST(UnitTapePasses, RepeatedSubexpressionComputedOnce) {
   const Tape t = tape_of("sphere(1).translate([1, 0, 0]) | sphere(1).translate([1, 0, 0]).round(0.1)");
-  EXPECT_EQ(t.count(Op::Sqrt), 1u) << t.to_text();
+  EXPECT_EQ(t.count(Op::Length3), 1u) << t.to_text();
   EXPECT_EQ(t.count(Op::Min), 1u) << t.to_text();
   PointEvaluator pe(t);
   EXPECT_NEAR(pe.eval({1, 0, 0}), -1.1f, 1e-6f);
@@ -196,10 +199,42 @@ TEST(UnitTapePasses, DeadCodeIsRemoved) {
   b.emit(Op::Mul, vy, b.constant(3.f));                 // dead
   const uint32_t out = b.emit(Op::Add, vx, b.constant(1.f));
   const Tape t = b.finish(out, 3);
-  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 const 1\n_2 add _0 _1\n");
+  EXPECT_EQ(t.to_text(), "_0 var-x\n_1 add-imm _0 1\n");
   EXPECT_EQ(t.count(Op::VarY), 0u);
   EXPECT_EQ(t.count(Op::Sin), 0u);
-  EXPECT_EQ(t.output(), 2u);
+  EXPECT_EQ(t.output(), 1u);
+}
+
+// finish() fuses x + constant (the constant becomes the immediate) and the length of a
+// 3-vector (sqrt(fma(a, a, fma(b, b, square(c))))) where its parts have no other user: the
+// same floats, fewer instructions. A part used elsewhere stays, and so does the pattern.
+TEST(UnitTapePasses, FusedFormsComputeTheSameFloats) {
+  const Tape sphere = tape_of("sphere(0.5).translate([0.25, -1, 3])");
+  EXPECT_EQ(sphere.to_text(),
+            "_0 var-x\n_1 var-y\n_2 var-z\n_3 add-imm _0 -0.25\n_4 add-imm _1 1\n_5 add-imm _2 -3\n"
+            "_6 length3 _3 _4 _5\n_7 add-imm _6 -0.5\n");
+  // The same field unfused, by hand: the floats are the fused tape's, bit for bit.
+  Tape plain;
+  plain.dim = 3;
+  plain.code = {{Op::VarX},          {Op::Const, 0, 0, 0, -0.25f}, {Op::Add, 0, 1},  {Op::VarY},
+                {Op::Const, 0, 0, 0, 1.f}, {Op::Add, 3, 4},        {Op::VarZ},       {Op::Const, 0, 0, 0, -3.f},
+                {Op::Add, 6, 7},     {Op::Square, 8},              {Op::MulAdd, 5, 5, 9}, {Op::MulAdd, 2, 2, 10},
+                {Op::Sqrt, 11},      {Op::Const, 0, 0, 0, -0.5f},  {Op::Add, 12, 13}};
+  PointEvaluator fused(sphere), unfused(plain);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-4.f, 4.f);
+  for (int i = 0; i < 2000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    const float a = fused.eval(p), b = unfused.eval(p);
+    ASSERT_EQ(std::bit_cast<uint32_t>(a), std::bit_cast<uint32_t>(b)) << p.x << " " << p.y << " " << p.z;
+  }
+  // The squared length is also used on its own: no fusion (it would be computed twice).
+  TapeBuilder b;
+  const uint32_t x = b.var(0), y = b.var(1), z = b.var(2);
+  const uint32_t sq = b.emit(Op::MulAdd, x, x, b.emit(Op::MulAdd, y, y, b.emit(Op::Square, z)));
+  const Tape kept = b.finish(b.emit(Op::Add, b.emit(Op::Sqrt, sq), sq), 3);
+  EXPECT_EQ(kept.count(Op::Length3), 0u) << kept.to_text();
+  EXPECT_EQ(kept.count(Op::Sqrt), 1u) << kept.to_text();
 }
 
 TEST(UnitTapePasses, TapeDimension) {

@@ -121,6 +121,12 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
       case Op::SmoothMin: SDFRAY_LANES(smooth_min(a[i], b[i], c[i])) break;
       case Op::Material: SDFRAY_LANES(a[i]) break;
       case Op::MulAdd: SDFRAY_LANES(std::fma(a[i], b[i], c[i])) break;
+      case Op::AddImm: {
+        const float v = in.imm;
+        SDFRAY_LANES(a[i] + v)
+        break;
+      }
+      case Op::Length3: SDFRAY_LANES(std::sqrt(std::fma(a[i], a[i], std::fma(b[i], b[i], c[i] * c[i])))) break;
     }
 #undef SDFRAY_LANES
   }

@@ -130,6 +130,27 @@ Interval abs_iv(const Interval& a) {
   return {0.f, std::max(-a.lo, a.hi), a.maybe_nan};
 }
 Interval floor_iv(const Interval& a) { return {std::floor(a.lo), std::floor(a.hi), a.maybe_nan}; }
+// sqrt: NaN for negative arguments; the rest is monotone and correctly rounded.
+Interval sqrt_iv(const Interval& a) {
+  if (a.hi < 0.f) return Interval::everything();
+  return {std::sqrt(std::max(a.lo, 0.f)), std::sqrt(a.hi), a.maybe_nan || a.lo < 0.f};
+}
+// The fused x * x + c: rounded once, monotone in |x| and c (a product of [-s, s] with itself
+// would give [-s^2, s^2] and send a later sqrt to "maybe NaN").
+Interval square_add_iv(const Interval& x, const Interval& c) {
+  const float m_lo = x.lo > 0.f ? x.lo : (x.hi < 0.f ? -x.hi : 0.f);
+  const float m_hi = std::max(std::fabs(x.lo), std::fabs(x.hi));
+  // inf + -inf: an infinite x with c at -inf (the ends alone do not show it).
+  const bool inf_nan = m_hi == kInf && c.lo == -kInf;
+  const Interval r{std::fma(m_lo, m_lo, c.lo), std::fma(m_hi, m_hi, c.hi), x.maybe_nan || c.maybe_nan || inf_nan};
+  if (r.lo != r.lo || r.hi != r.hi) return Interval::everything();
+  return r;
+}
+// length3(a, b, c) = sqrt(a * a + (b * b + square(c))), as the instructions it fuses.
+Interval length3_iv(const Interval& a, const Interval& b, const Interval& c) {
+  const Interval m = abs_iv(c);
+  return sqrt_iv(square_add_iv(a, square_add_iv(b, {m.lo * m.lo, m.hi * m.hi, c.maybe_nan})));
+}
 
 // sin over [lo, hi] (finite, |x| <= kTrigReduceLimit) from the true function in double; the
 // maxima are at pi/2 + 2 pi k, the minima at -pi/2 + 2 pi k. `phase` shifts to cos.
@@ -345,9 +366,7 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
     case Op::Abs:
       return abs_iv(a);
     case Op::Sqrt:
-      // Negative arguments give NaN; the rest is monotone and correctly rounded.
-      if (a.hi < 0.f) return Interval::everything();
-      return {std::sqrt(std::max(a.lo, 0.f)), std::sqrt(a.hi), a.maybe_nan || a.lo < 0.f};
+      return sqrt_iv(a);
     case Op::Square: {
       const Interval m = abs_iv(a);
       return {m.lo * m.lo, m.hi * m.hi, a.maybe_nan};
@@ -423,6 +442,10 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       return a;
     case Op::MulAdd:
       return fma_iv(a, b, c);
+    case Op::AddImm:
+      return add_iv(a, Interval::point(imm));
+    case Op::Length3:
+      return length3_iv(a, b, c);
   }
   return Interval::everything();
 }
@@ -461,13 +484,15 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
       case Op::Neg:
         v[i] = {-v[in.a].hi, -v[in.a].lo, v[in.a].maybe_nan};
         break;
-      case Op::Sqrt: {
-        // Negative arguments give NaN; the rest is monotone and correctly rounded.
-        const Interval& xa = v[in.a];
-        if (xa.hi < 0.f) v[i] = Interval::everything();
-        else v[i] = {std::sqrt(std::max(xa.lo, 0.f)), std::sqrt(xa.hi), xa.maybe_nan || xa.lo < 0.f};
+      case Op::Sqrt:
+        v[i] = sqrt_iv(v[in.a]);
         break;
-      }
+      case Op::AddImm:
+        v[i] = add_iv(v[in.a], Interval::point(in.imm));
+        break;
+      case Op::Length3:
+        v[i] = length3_iv(v[in.a], v[in.b], v[in.c]);
+        break;
       case Op::Min:
         v[i] = min_iv(v[in.a], v[in.b]);
         choice = interval_choice(Op::Min, v[in.a], v[in.b], v[in.b]);
@@ -483,14 +508,12 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
           // give [-s^2, s^2] and send a later sqrt to "maybe NaN". The fused x * x + c rounds
           // once and is monotone in |x| and c.
           const Interval& xa = v[in.a];
-          const float m_lo = xa.lo > 0.f ? xa.lo : (xa.hi < 0.f ? -xa.hi : 0.f);
-          const float m_hi = std::max(std::fabs(xa.lo), std::fabs(xa.hi));
           if (in.op == Op::Mul) {
+            const float m_lo = xa.lo > 0.f ? xa.lo : (xa.hi < 0.f ? -xa.hi : 0.f);
+            const float m_hi = std::max(std::fabs(xa.lo), std::fabs(xa.hi));
             v[i] = {m_lo * m_lo, m_hi * m_hi, xa.maybe_nan};
           } else {
-            const Interval& c = v[in.c];
-            v[i] = {std::fma(m_lo, m_lo, c.lo), std::fma(m_hi, m_hi, c.hi), xa.maybe_nan || c.maybe_nan};
-            if (v[i].lo != v[i].lo || v[i].hi != v[i].hi) v[i] = Interval::everything();
+            v[i] = square_add_iv(xa, v[in.c]);
           }
         } else if (in.op == Op::Mul) {
           v[i] = mul_iv(v[in.a], v[in.b]);
@@ -915,12 +938,21 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         break;
       }
       case Op::Add:
+      case Op::AddImm:
       case Op::Sub: {
-        const v8f al = load(lo + ia), ah = load(hi + ia), bl = load(lo + ib), bh = load(hi + ib);
-        const v8i an = load(nn + ia), bn = load(nn + ib);
+        const v8f al = load(lo + ia), ah = load(hi + ia);
+        const v8i an = load(nn + ia);
+        v8f bl, bh;
+        v8i bn;
+        if (in.op == Op::AddImm) {  // the second argument is the immediate's point
+          const Interval p = Interval::point(in.imm);
+          bl = splat(p.lo), bh = splat(p.hi), bn = v8i{} - (p.maybe_nan ? 1 : 0);
+        } else {
+          bl = load(lo + ib), bh = load(hi + ib), bn = load(nn + ib);
+        }
         v8f l, h;
         v8i inf_nan;
-        if (in.op == Op::Add) {
+        if (in.op != Op::Sub) {
           l = al + bl, h = ah + bh;
           inf_nan = ((al == ninf) & (bh == inf)) | ((ah == inf) & (bl == ninf));
         } else {
@@ -952,6 +984,30 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         store(ol, pick(none, ninf, vsqrt(vmax(al, zero))));
         store(oh, pick(none, inf, vsqrt(vmax(ah, zero))));
         store(on, pick(none, all, load(nn + ia) | (al < zero)));
+        break;
+      }
+      case Op::Length3: {
+        // length3_iv lane by lane: square(c) (abs_iv's magnitudes), two fused squares added
+        // (the evaluator's magnitudes), the square root.
+        const v8f cl = load(lo + ic), chi = load(hi + ic);
+        const v8i pos = cl >= zero, neg = chi <= zero;
+        const v8f cm_lo = pick(pos, cl, pick(neg, -chi, zero)), cm_hi = pick(pos, chi, pick(neg, -cl, vmax(-cl, chi)));
+        v8f sl = cm_lo * cm_lo, sh = cm_hi * cm_hi;
+        v8i sn = load(nn + ic);
+        auto square_add = [&](size_t ix) {
+          const v8f xl = load(lo + ix), xh = load(hi + ix);
+          const v8f ml = pick(xl > zero, xl, pick(xh < zero, -xh, zero)), mh = vmax(vabs(xl), vabs(xh));
+          const v8f l = vfma(ml, ml, sl), h = vfma(mh, mh, sh);
+          const v8i bad = isnan(l) | isnan(h);
+          const v8i inf_nan = (mh == inf) & (sl == ninf);
+          sl = pick(bad, ninf, l), sh = pick(bad, inf, h), sn = pick(bad, all, load(nn + ix) | sn | inf_nan);
+        };
+        square_add(ib);
+        square_add(ia);
+        const v8i none = sh < zero;
+        store(ol, pick(none, ninf, vsqrt(vmax(sl, zero))));
+        store(oh, pick(none, inf, vsqrt(vmax(sh, zero))));
+        store(on, pick(none, all, sn | (sl < zero)));
         break;
       }
       case Op::Min:
@@ -1009,11 +1065,12 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
           mh = vmax(vabs(al), vabs(ah));
         }
         if (in.op == Op::MulAdd) {
-          const v8f l = vfma(ml, ml, load(lo + ic)), h = vfma(mh, mh, load(hi + ic));
+          const v8f cl = load(lo + ic);
+          const v8f l = vfma(ml, ml, cl), h = vfma(mh, mh, load(hi + ic));
           const v8i bad = isnan(l) | isnan(h);
           store(ol, pick(bad, ninf, l));
           store(oh, pick(bad, inf, h));
-          store(on, pick(bad, all, an | load(nn + ic)));
+          store(on, pick(bad, all, an | load(nn + ic) | ((mh == inf) & (cl == ninf))));
         } else {
           store(ol, ml * ml);
           store(oh, mh * mh);

@@ -265,6 +265,8 @@ class Emitter {
       }
       case Op::Material: return a;
       case Op::MulAdd: return fma(a, b, c);
+      case Op::AddImm: return b_.CreateFAdd(a, splat(in.imm));
+      case Op::Length3: return intrinsic(llvm::Intrinsic::sqrt, {fma(a, a, fma(b, b, b_.CreateFMul(c, c)))});
     }
     return splat(std::numeric_limits<float>::quiet_NaN());
   }

@@ -111,22 +111,56 @@ uint32_t TapeBuilder::emit(Op op, uint32_t a, uint32_t b, uint32_t c, float imm)
 }
 
 Tape TapeBuilder::finish(uint32_t out, int dim) const {
-  // Mark what the output needs, then renumber the live instructions in order.
+  // Mark what the output needs, counting each value's users.
   std::vector<uint8_t> live(out + 1, 0);
+  std::vector<uint32_t> users(out + 1, 0);
   live[out] = 1;
   for (uint32_t i = out + 1; i-- > 0;) {
     if (!live[i]) continue;
     int arity = op_info(code_[i].op).arity;
-    if (arity >= 1) live[code_[i].a] = 1;
-    if (arity >= 2) live[code_[i].b] = 1;
-    if (arity >= 3) live[code_[i].c] = 1;
+    if (arity >= 1) live[code_[i].a] = 1, ++users[code_[i].a];
+    if (arity >= 2) live[code_[i].b] = 1, ++users[code_[i].b];
+    if (arity >= 3) live[code_[i].c] = 1, ++users[code_[i].c];
+  }
+  // Fused forms, the same floats with fewer instructions (each costs a dispatch in the
+  // interpreter and a pass of the interval evaluator): x + constant as one instruction with
+  // the constant as its immediate, and the length of a 3-vector, sqrt(fma(a, a, fma(b, b,
+  // square(c)))) as math/vec.hpp's length() writes it, where its parts have no other user.
+  std::vector<Instr> code(code_.begin(), code_.begin() + out + 1);
+  for (uint32_t i = 0; i <= out; ++i) {
+    if (!live[i]) continue;
+    Instr& in = code[i];
+    if (in.op == Op::Add && code_[in.b].op == Op::Const) {
+      in = Instr{Op::AddImm, in.a, 0, 0, code_[in.b].imm};
+      continue;
+    }
+    if (in.op != Op::Sqrt) continue;
+    const uint32_t s1 = in.a;
+    const Instr& f1 = code_[s1];
+    if (f1.op != Op::MulAdd || f1.a != f1.b || users[s1] != 1) continue;
+    const uint32_t s2 = f1.c;
+    const Instr& f2 = code_[s2];
+    if (f2.op != Op::MulAdd || f2.a != f2.b || users[s2] != 1) continue;
+    const uint32_t s3 = f2.c;
+    if (code_[s3].op != Op::Square || users[s3] != 1) continue;
+    in = Instr{Op::Length3, f1.a, f2.a, code_[s3].a, 0.f};
+  }
+  // What the fused code needs, then the live instructions renumbered in order.
+  std::fill(live.begin(), live.end(), uint8_t{0});
+  live[out] = 1;
+  for (uint32_t i = out + 1; i-- > 0;) {
+    if (!live[i]) continue;
+    int arity = op_info(code[i].op).arity;
+    if (arity >= 1) live[code[i].a] = 1;
+    if (arity >= 2) live[code[i].b] = 1;
+    if (arity >= 3) live[code[i].c] = 1;
   }
   std::vector<uint32_t> renumber(out + 1, 0);
   Tape tape;
   tape.dim = dim;
   for (uint32_t i = 0; i <= out; ++i) {
     if (!live[i]) continue;
-    Instr in = code_[i];
+    Instr in = code[i];
     int arity = op_info(in.op).arity;
     in.a = arity >= 1 ? renumber[in.a] : 0;
     in.b = arity >= 2 ? renumber[in.b] : 0;

@@ -1,6 +1,6 @@
 // TapeBuilder: appends instructions to a tape under construction, folding constants, applying
 // a few algebraic identities and merging common subexpressions as it goes (hash-consing), so a
-// value is computed once however often the scene names it. finish() removes dead code.
+// value is computed once however often the scene names it. finish() removes dead code and fuses x + constant and 3-vector lengths into one instruction each.
 // Sym is the number type that records into a builder: running a shape's generic formula over
 // Sym lowers it to tape instructions (scene/lower.cpp).
 #pragma once

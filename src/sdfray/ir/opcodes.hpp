@@ -49,7 +49,9 @@
   X(Select, 31, 3, "select", Choose)         \
   X(SmoothMin, 32, 3, "smooth-min", Blend)   \
   X(Material, 33, 1, "material", Tag)        \
-  X(MulAdd, 34, 3, "mul-add", First)
+  X(MulAdd, 34, 3, "mul-add", First)         \
+  X(AddImm, 35, 1, "add-imm", First)         \
+  X(Length3, 36, 3, "length3", First)
 
 namespace sdfray {
 
@@ -133,6 +135,10 @@ SDFRAY_HD T apply_op(Op op, const T& a, const T& b, const T& c, float imm, const
     case Op::SmoothMin: return smooth_min(a, b, c);
     case Op::Material: return a;
     case Op::MulAdd: return fma(a, b, c);
+    // Fused forms (TapeBuilder::finish): a + imm, and sqrt(a^2 + b^2 + c^2) rounded as the
+    // square, two fused multiply-adds and the square root it stands for.
+    case Op::AddImm: return a + T(imm);
+    case Op::Length3: return sqrt(fma(a, a, fma(b, b, square(c))));
   }
   return a;
 }

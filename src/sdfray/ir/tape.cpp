@@ -17,6 +17,7 @@ std::string Tape::to_text() const {
     if (info.arity >= 2) out += fmt::format(" _{:x}", in.b);
     if (info.arity >= 3) out += fmt::format(" _{:x}", in.c);
     if (in.op == Op::Material) out += fmt::format(" {}", static_cast<int>(in.imm));
+    if (in.op == Op::AddImm) out += fmt::format(" {:.9g}", in.imm);
     out += '\n';
   }
   return out;

@@ -615,9 +615,10 @@ constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
-// 3D fields are indexed by default from this size: on unions of spheres the index paid 4.6
-// times at 1,278 instructions (100 spheres) and nothing at 132 (10).
-constexpr size_t kPruneFrom3D = 1024;
+// 3D fields are indexed by default from this size: on unions of random spheres (fused
+// tapes) the index paid 2.1 times at 610 instructions (100 spheres), 1.2 at 302 (50), and
+// lost at 182 (30).
+constexpr size_t kPruneFrom3D = 512;
 // Renders of fewer pixels x samples are interpreted (RenderOptions::Jit). Compiling costs
 // about 0.1 ms an instruction; running compiled saves about as much per instruction for every
 // 250,000 pixels (measured on the thesis scene and on unions of spheres).
@@ -1132,9 +1133,11 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         if (s.shadows != ShadowMode::Soft && !(s.ao > 0.f) && !(aov && aov->has(Aov::F))) {
           // A quarter of the cell: rays cross a capped cell in a few steps. Capped tapes shrink
           // faster, so leaves may be longer (fewer levels to build). On 10,000 random spheres
-          // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so.
+          // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so (leaves of 256); with
+          // the fused instructions of TapeBuilder::finish, leaves of 96 to 256 all gave 0.36 s
+          // there, and 192 was within noise of the best on 100 and 1,000 spheres and molecule.json.
           so.cap_per_side = 0.25f;
-          so.leaf_size = 256;
+          so.leaf_size = 192;
           // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon + h).
           so.cap_floor = 2.f * (s.epsilon + s.normal_h);
         }
