@@ -1307,6 +1307,7 @@ void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
   store(n_out, count);
   for (int k = 0; k < L; ++k)
     if ((wanted >> k) & 1u) {
+      if (caps) outs[k]->code.reserve(static_cast<size_t>(n_out[k]) + 2);  // room for the cap
       outs[k]->code.assign(dst[k], dst[k] + n_out[k]);
       if (caps) append_cap(outs[k], lane(static_cast<uint32_t>(len - 1), k), caps[k]);
     }

@@ -211,24 +211,25 @@ class PacketField {
   TapeRunner runner_;
 };
 
-// Whether the ray from p along d stays outside the box: p outside it, and the ray does not
-// meet it ahead (slabs, with the box's faces counted in).
-[[gnu::always_inline]] inline bool misses_box(const Bounds& b, vec3 p, vec3 d) {
+// Where the ray from p along d enters the box: -1 when p is inside it, infinity when the ray
+// does not meet it ahead, else the distance to the entry (slabs, faces counted in).
+[[gnu::always_inline]] inline float box_entry(const Bounds& b, vec3 p, vec3 d) {
   if (p.x >= b.lo.x && p.x <= b.hi.x && p.y >= b.lo.y && p.y <= b.hi.y && p.z >= b.lo.z && p.z <= b.hi.z)
-    return false;
-  float t0 = 0.f, t1 = std::numeric_limits<float>::infinity();
+    return -1.f;
+  constexpr float kMiss = std::numeric_limits<float>::infinity();
+  float t0 = 0.f, t1 = kMiss;
   for (int a = 0; a < 3; ++a) {
     if (d[a] == 0.f) {
-      if (p[a] < b.lo[a] || p[a] > b.hi[a]) return true;
+      if (p[a] < b.lo[a] || p[a] > b.hi[a]) return kMiss;
       continue;
     }
     float ta = (b.lo[a] - p[a]) / d[a], tb = (b.hi[a] - p[a]) / d[a];
     if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
-    if (!(t0 <= t1)) return true;
+    if (!(t0 <= t1)) return kMiss;
   }
-  return false;
+  return t0;
 }
 
 // The packet marchers: the same steps as march(), for up to kLanes rays at once.
@@ -369,7 +370,12 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // one) are crossed without evaluating: the ray moves to the cell's exit in one step. Soft
   // shadows need the field along the way, so they do not skip.
   const SpatialField* sp = be.spatial();
-  if (!sp || penumbra || !sp->has_empty_cells()) return march_dense(be, n, o, d, tmax, s, out, penumbra);
+  const Bounds* cull = be.cull();
+  if (!sp || penumbra || (!sp->has_empty_cells() && !cull)) return march_dense(be, n, o, d, tmax, s, out, penumbra);
+  // Outside the shape's box (padded well beyond its bounds) there is no surface: a ray out
+  // there jumps to where it enters the box, a little inside, or ends if it never does.
+  const float box_nudge =
+      cull ? 1e-4f * std::min({cull->hi.x - cull->lo.x, cull->hi.y - cull->lo.y, cull->hi.z - cull->lo.z}) : 0.f;
   constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float x[L], y[L], z[L], f[L], t[L], omega[L], last_f[L], last_step[L];
   int live[L], evals[L];
@@ -390,20 +396,24 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
-    const Bounds* cull = be.cull();
     for (int k = 0; k < count; ++k) {
       int i = live[k];
       vec3 p = o[i] + d[i] * t[i];
-      if (cull && misses_box(*cull, p, d[i])) {
-        // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
-        // evaluated out here, where no cell serves the point).
-        MarchResult& r = out[i];
-        r.t = tmax[i];
-        r.reason = Termination::MaxDistance;
-        if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();
-        continue;
+      float exit = -1.f;
+      if (cull) {
+        const float enter = box_entry(*cull, p, d[i]);
+        if (enter == std::numeric_limits<float>::infinity()) {
+          // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
+          // evaluated out here, where no cell serves the point).
+          MarchResult& r = out[i];
+          r.t = tmax[i];
+          r.reason = Termination::MaxDistance;
+          if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();
+          continue;
+        }
+        if (enter >= 0.f) exit = enter + box_nudge;  // crossed like an empty cell
       }
-      const float exit = sp->empty_exit(p, d[i]);
+      if (exit < 0.f) exit = sp->empty_exit(p, d[i]);
       if (exit >= 0.f) {
         MarchResult& r = out[i];
         t[i] += exit;
@@ -1158,7 +1168,10 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         if (inner.lo.x < inner.hi.x && inner.lo.y < inner.hi.y && inner.lo.z < inner.hi.z) {
           outer = region.hull(inner);
           region = inner;
-          two = true;
+          // Outside the box only soft shadows' rays (their penumbra) and occlusion's samples
+          // read the field; the other rays cross to the box or end (march_packet), so the
+          // outer grid is built only for those.
+          two = s.shadows == ShadowMode::Soft || s.ao > 0.f;
         }
       }
       spatial = std::make_unique<SpatialField>(tape, region, scene.dim, so, two ? &outer : nullptr);
