@@ -138,12 +138,30 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     size_t stored = 0, stored_limit = 0, leaf_total = 0, tape_leaves = 0, empty = 0;
     bool starved = false;  // a split was refused for the budget of stored instructions
     int depth = 0;
+    std::vector<uint64_t> own_hashes;  // a subtree's: own_tapes[i]'s hash (for the merge)
     uint32_t intern(const Tape& t) {
       const uint64_t k = hash_of(t);
+      const uint32_t found = equal_to(t, k);
+      if (found != UINT32_MAX) return found;
+      tapes->push_back(t);
+      return added(k);
+    }
+    // t, whose hash is k: the id of an equal stored tape, or t moved in under a new id.
+    uint32_t adopt(Tape&& t, uint64_t k) {
+      const uint32_t found = equal_to(t, k);
+      if (found != UINT32_MAX) return found;
+      tapes->push_back(std::move(t));
+      return added(k);
+    }
+    uint32_t equal_to(const Tape& t, uint64_t k) const {
       for (auto [it, end] = index->equal_range(k); it != end; ++it)
         if ((*tapes)[it->second].same_as(t)) return it->second;
-      stored += t.code.size();
-      tapes->push_back(t);
+      return UINT32_MAX;
+    }
+    // The last stored tape, whose hash is k, indexed.
+    uint32_t added(uint64_t k) {
+      stored += tapes->back().code.size();
+      if (tapes == &own_tapes) own_hashes.resize(own_tapes.size(), 0), own_hashes.back() = k;
       const uint32_t id = static_cast<uint32_t>(tapes->size() - 1);
       index->emplace(k, id);
       return id;
@@ -421,7 +439,9 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   for (size_t k = 0; k < tasks.size(); ++k) {
     Ctx& c = *done[k];
     std::vector<uint32_t> tape_id(c.own_tapes.size(), 0u);
-    for (size_t t = 1; t < c.own_tapes.size(); ++t) tape_id[t] = head.intern(c.own_tapes[t]);
+    // (the hashes the subtree computed, on its thread; the tapes moved, not copied)
+    for (size_t t = 1; t < c.own_tapes.size(); ++t)
+      tape_id[t] = head.adopt(std::move(c.own_tapes[t]), c.own_hashes[t]);
     const uint32_t leaf_base = static_cast<uint32_t>(leaves_.size());
     for (Leaf l : c.own_leaves) {
       l.tape = (l.tape & kGlobalId) ? l.tape & ~kGlobalId : tape_id[l.tape];
@@ -444,42 +464,52 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   b.stored = head.stored;
   stats_.leaves = leaves_.size() - 1;
 
-  // Flatten: the cell holding finest cell (ix, iy, iz), no deeper than `depth`, from `start`
-  // (a cell at depth `from`).
-  auto find = [&](uint32_t start, int from, uint32_t ix, uint32_t iy, uint32_t iz, int depth) {
-    uint32_t c = start;
-    for (int d = from; d < depth && cells[c].child != 0; ++d) {
-      const int shift = depth_max - d - 1;
-      uint32_t oct = ((ix >> shift) & 1u) | (((iy >> shift) & 1u) << 1);
-      if (dim_ == 3) oct |= ((iz >> shift) & 1u) << 2;
-      c = cells[c].child + oct;
-    }
-    return c;
-  };
+  // Flatten into the two grids.
   const uint32_t tz_n = dim_ == 3 ? g.top_n : 1, bz_n = dim_ == 3 ? (1u << block) : 1;
   const uint32_t bn = 1u << block;
   g.block_cells = size_t(bn) * bn * bz_n;
+  // A refined top cell's block: each cell below it, from depth `d`, writes its leaf's value
+  // over the block's entries it covers (from x, y, z), once (finding every entry from the top
+  // cell down had cost molecule.json's index 19 ms).
+  auto fill = [&](auto& self, uint32_t c, int d, uint32_t x, uint32_t y, uint32_t z, uint32_t* out) -> void {
+    const uint32_t span = 1u << (depth_max - d);
+    if (cells[c].child == 0 || d == depth_max) {
+      const uint32_t v = cells[c].value, zs = dim_ == 3 ? span : 1;
+      for (uint32_t k = z; k < z + zs; ++k)
+        for (uint32_t j = y; j < y + span; ++j) std::fill_n(out + (size_t(k) * bn + j) * bn + x, span, v);
+      return;
+    }
+    const uint32_t half = span / 2;
+    for (int k = 0; k < fan; ++k)
+      self(self, cells[c].child + static_cast<uint32_t>(k), d + 1, x + (k & 1) * half, y + ((k >> 1) & 1) * half,
+           z + (dim_ == 3 ? ((k >> 2) & 1) * half : 0u), out);
+  };
   g.top.assign(size_t(g.top_n) * g.top_n * tz_n, 0);
-  for (uint32_t tz = 0; tz < tz_n; ++tz)
-    for (uint32_t ty = 0; ty < g.top_n; ++ty)
-      for (uint32_t tx = 0; tx < g.top_n; ++tx) {
-        const uint32_t c = find(0, 0, tx << block, ty << block, tz << block, top);
-        uint32_t& e = g.top[(size_t(tz) * g.top_n + ty) * g.top_n + tx];
-        if (cells[c].child == 0) {
-          e = cells[c].value;
-          continue;
-        }
-        const size_t bi = g.blocks.size() / g.block_cells;
-        e = kBlockFlag | static_cast<uint32_t>(bi);
-        g.blocks.resize(g.blocks.size() + g.block_cells);
-        for (uint32_t bz = 0; bz < bz_n; ++bz)
-          for (uint32_t by = 0; by < bn; ++by)
-            for (uint32_t bx = 0; bx < bn; ++bx) {
-              const uint32_t f = find(c, top, (tx << block) + bx, (ty << block) + by, (tz << block) + bz,
-                                      depth_max);
-              g.blocks[bi * g.block_cells + (size_t(bz) * bn + by) * bn + bx] = cells[f].value;
-            }
-      }
+  // The top grid the same way: a leaf above the top level writes its value over the top
+  // cells it covers, a refined cell at the top level gets a block (in the order of a depth
+  // first walk).
+  auto fill_top = [&](auto& self, uint32_t c, int d, uint32_t x, uint32_t y, uint32_t z) -> void {
+    const uint32_t span = 1u << (top - d);
+    if (cells[c].child == 0) {
+      const uint32_t v = cells[c].value, zs = dim_ == 3 ? span : 1;
+      for (uint32_t k = z; k < z + zs; ++k)
+        for (uint32_t j = y; j < y + span; ++j)
+          std::fill_n(g.top.data() + (size_t(k) * g.top_n + j) * g.top_n + x, span, v);
+      return;
+    }
+    if (d == top) {
+      const size_t bi = g.blocks.size() / g.block_cells;
+      g.top[(size_t(z) * g.top_n + y) * g.top_n + x] = kBlockFlag | static_cast<uint32_t>(bi);
+      g.blocks.resize(g.blocks.size() + g.block_cells);
+      fill(fill, c, top, 0, 0, 0, g.blocks.data() + bi * g.block_cells);
+      return;
+    }
+    const uint32_t half = span / 2;
+    for (int k = 0; k < fan; ++k)
+      self(self, cells[c].child + static_cast<uint32_t>(k), d + 1, x + (k & 1) * half, y + ((k >> 1) & 1) * half,
+           z + (dim_ == 3 ? ((k >> 2) & 1) * half : 0u));
+  };
+  fill_top(fill_top, 0, 0, 0, 0, 0);
   b.cells += cells.size();
   stats_.blocks += g.blocks.size() / g.block_cells;
 }
