@@ -94,15 +94,13 @@ class SpatialField {
   uint32_t tape_at(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].tape; }
   // When p's cell is empty (the field exceeds skip_above in all of it): the distance along the
   // unit direction d from p to where the ray leaves the cell. Otherwise -1.
-  float empty_exit(vec3 p, vec3 d) const {
+  float empty_exit(vec3 p, vec3 d) const { return exit_of(leaves_[entry(p.x, p.y, p.z) & kLeafMask], p, d); }
+  // empty_exit and tape_at from one lookup: the exit as empty_exit gives it, and in *tape the
+  // tape to evaluate at p.
+  float probe(vec3 p, vec3 d, uint32_t* tape) const {
     const Leaf& l = leaves_[entry(p.x, p.y, p.z) & kLeafMask];
-    if (!l.empty) return -1.f;
-    float t = std::numeric_limits<float>::infinity();
-    for (int a = 0; a < dim_; ++a) {
-      if (d[a] > 0.f) t = std::min(t, (l.hi[a] - p[a]) / d[a]);
-      else if (d[a] < 0.f) t = std::min(t, (l.lo[a] - p[a]) / d[a]);
-    }
-    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * l.extent);
+    *tape = l.tape;
+    return exit_of(l, p, d);
   }
   bool has_empty_cells() const { return stats_.empty > 0; }
   // A lower bound of the field at p: its cell's interval (-inf outside the region, or where
@@ -156,6 +154,15 @@ class SpatialField {
     const uint32_t m = (1u << g.block) - 1, bn = 1u << g.block;
     const size_t base = size_t(e & ~kBlockFlag) * g.block_cells;
     return g.blocks[base + (size_t(iz & m) * bn + (iy & m)) * bn + (ix & m)];
+  }
+  float exit_of(const Leaf& l, vec3 p, vec3 d) const {
+    if (!l.empty) return -1.f;
+    float t = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < dim_; ++a) {
+      if (d[a] > 0.f) t = std::min(t, (l.hi[a] - p[a]) / d[a]);
+      else if (d[a] < 0.f) t = std::min(t, (l.lo[a] - p[a]) / d[a]);
+    }
+    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * l.extent);
   }
   uint32_t entry(float x, float y, float z) const {
     uint32_t e = lookup(inner_, x, y, z);

@@ -143,6 +143,10 @@ class PacketField {
   const Bounds* cull() const { return cull_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
+  // The same with each lane's tape id already looked up (SpatialField::probe).
+  void eval_ids(const float* x, const float* y, const float* z, const uint32_t* ids, int n, float* out) {
+    if (n > 0) grouped(x, y, z, ids, n, out, nullptr);
+  }
   void eval_material(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     run(x, y, z, n, out, m);
   }
@@ -175,32 +179,51 @@ class PacketField {
       return;
     }
     uint32_t ids[L];
+    for (int i = 0; i < n; ++i) ids[i] = spatial_->tape_at(x[i], y[i], z[i]);
+    grouped(x, y, z, ids, n, out, m);
+  }
+  // Lanes grouped by tape, the groups in order of first appearance, each group's lanes in
+  // order: a small open-addressed table numbers the distinct ids, and a counting sort
+  // gathers the lanes (scanning the lanes once per group had cost 7 % of a render).
+  void grouped(const float* x, const float* y, const float* z, const uint32_t* ids, int n, float* out,
+               MaterialSample* m) {
     bool same = true;
-    for (int i = 0; i < n; ++i) {
-      ids[i] = spatial_->tape_at(x[i], y[i], z[i]);
-      same = same && ids[i] == ids[0];
-    }
+    for (int i = 1; i < n; ++i) same = same && ids[i] == ids[0];
     if (same) return one(ids[0], x, y, z, n, out, m);
-    // Lanes grouped by tape, in order of first appearance.
-    bool done[L] = {};
+    constexpr int kTable = 256;  // at least twice the lanes: probes stay short
+    static_assert(kTable >= 2 * L);
+    uint8_t slot_of[kTable];
+    std::memset(slot_of, 0xff, sizeof slot_of);
+    uint32_t gid[L];
+    uint8_t group[L];
+    int count[L + 1] = {}, ng = 0;
+    for (int i = 0; i < n; ++i) {
+      const uint32_t id = ids[i];
+      uint32_t h = (id * 2654435761u) >> 24;
+      while (slot_of[h] != 0xff && gid[slot_of[h]] != id) h = (h + 1) & (kTable - 1);
+      if (slot_of[h] == 0xff) {
+        slot_of[h] = static_cast<uint8_t>(ng);
+        gid[ng++] = id;
+      }
+      group[i] = slot_of[h];
+      ++count[group[i] + 1];
+    }
+    for (int g = 0; g < ng; ++g) count[g + 1] += count[g];  // count[g]: group g's first place
+    int lane[L], place[L];
+    for (int g = 0; g < ng; ++g) place[g] = count[g];
+    for (int i = 0; i < n; ++i) lane[place[group[i]]++] = i;
     alignas(64) float gx[L], gy[L], gz[L], gf[L];
     MaterialSample gm[L];
-    int lane[L];
-    for (int i = 0; i < n; ++i) {
-      if (done[i]) continue;
-      const uint32_t id = ids[i];
-      int g = 0;
-      for (int j = i; j < n; ++j)
-        if (!done[j] && ids[j] == id) {
-          done[j] = true;
-          lane[g] = j;
-          gx[g] = x[j], gy[g] = y[j], gz[g] = z[j];
-          ++g;
-        }
-      one(id, gx, gy, gz, g, gf, m ? gm : nullptr);
-      for (int k = 0; k < g; ++k) {
-        out[lane[k]] = gf[k];
-        if (m) m[lane[k]] = gm[k];
+    for (int g = 0; g < ng; ++g) {
+      const int first = count[g], size = count[g + 1] - first;
+      for (int k = 0; k < size; ++k) {
+        const int j = lane[first + k];
+        gx[k] = x[j], gy[k] = y[j], gz[k] = z[j];
+      }
+      one(gid[g], gx, gy, gz, size, gf, m ? gm : nullptr);
+      for (int k = 0; k < size; ++k) {
+        out[lane[first + k]] = gf[k];
+        if (m) m[lane[first + k]] = gm[k];
       }
     }
   }
@@ -393,6 +416,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
   // thousand cells, the bound on the rounds).
   int eval_lane[L];
+  uint32_t eval_id[L];  // the tapes their cells gave, from the lookup that found them not empty
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
@@ -413,7 +437,8 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         }
         if (enter >= 0.f) exit = enter + box_nudge;  // crossed like an empty cell
       }
-      if (exit < 0.f) exit = sp->empty_exit(p, d[i]);
+      uint32_t id = 0;
+      if (exit < 0.f) exit = sp->probe(p, d[i], &id);
       if (exit >= 0.f) {
         MarchResult& r = out[i];
         t[i] += exit;
@@ -430,12 +455,13 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         continue;
       }
       eval_lane[ne] = i;
+      eval_id[ne] = id;
       x[ne] = p.x;
       y[ne] = p.y;
       z[ne] = p.z;
       ++ne;
     }
-    be.eval(x, y, z, ne, f);
+    be.eval_ids(x, y, z, eval_id, ne, f);
     for (int k = 0; k < ne; ++k) {
       int i = eval_lane[k];
       MarchResult& r = out[i];
