@@ -598,23 +598,29 @@ TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
 // the walk's last spheres: the interval of the prefix overlaps the near spheres', so the
 // interval choices alone keep the spheres that approach the box one by one; the ceilings
 // keep those near it. Both keep the whole tape's floats and materials inside the box.
+// n spheres of radius 0.032 along a random walk of steps of 0.03, each with a material,
+// joined left to right by smooth unions (k = 0.026) or by min; their centres in *centre.
+Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre) {
+  vec3 c{0, 0, 0}, heading{1, 0, 0};
+  Sym acc;
+  for (int i = 0; i < n; ++i) {
+    heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
+    c = c + heading * 0.03f;
+    centre->push_back(c);
+    Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
+    Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
+    acc = i == 0 ? d : smooth ? smooth_min(acc, d, Sym(0.026f)) : min(acc, d);
+  }
+  return gen.b.finish(acc.id, 3);
+}
+
 TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
   std::mt19937 rng(seed(11));
   TapeBuilder b;
   SceneGen gen{rng, b};
   constexpr int kSpheres = 200;
   std::vector<vec3> centre;
-  vec3 c{0, 0, 0}, heading{1, 0, 0};
-  Sym acc;
-  for (int i = 0; i < kSpheres; ++i) {
-    heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
-    c = c + heading * 0.03f;
-    centre.push_back(c);
-    Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
-    Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
-    acc = i == 0 ? d : smooth_min(acc, d, Sym(0.026f));
-  }
-  const Tape t = b.finish(acc.id, 3);
+  const Tape t = sphere_chain(gen, kSpheres, true, &centre);
   IntervalEvaluator iv(t);
   PointEvaluator full(t);
   Simplifier simplifier;
@@ -660,17 +666,7 @@ TEST(Conformance, CappedTapesComputeTheCappedField) {
     SceneGen gen{rng, b};
     constexpr int kSpheres = 200;
     std::vector<vec3> centre;
-    vec3 c{0, 0, 0}, heading{1, 0, 0};
-    Sym acc;
-    for (int i = 0; i < kSpheres; ++i) {
-      heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
-      c = c + heading * 0.03f;
-      centre.push_back(c);
-      Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
-      Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
-      acc = i == 0 ? d : smooth ? smooth_min(acc, d, Sym(0.026f)) : min(acc, d);
-    }
-    const Tape t = b.finish(acc.id, 3);
+    const Tape t = sphere_chain(gen, kSpheres, smooth != 0, &centre);
     IntervalEvaluator iv(t);
     IntervalBatch batch(t);
     PointEvaluator full(t);
