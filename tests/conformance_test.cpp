@@ -721,9 +721,9 @@ TEST(Conformance, CappedTapesComputeTheCappedField) {
                  capped[1] / 40, capped[2] / 40);
     EXPECT_GT(below, 1000u);  // both sides of the cap were sampled
     EXPECT_GT(at_cap, 1000u);
-    // A low cap keeps less: about half of the sharp chain (measured 35 to 38 instructions a
-    // box against 73 to 86 over seven seeds), a quarter to a half less of the smooth one
-    // (whose blends reach further).
+    // A low cap keeps less: about half of the sharp chain (measured 20 to 22 instructions a
+    // box against 40 to 46 over seven seeds), a quarter to a half less of the smooth one
+    // (whose blends reach further: 150 to 344 against 283 to 590).
     if (smooth) EXPECT_LT(capped[0] * 8, uncapped * 7);
     else EXPECT_LT(capped[0] * 3, uncapped * 2);
     EXPECT_LE(capped[0], capped[1]);
