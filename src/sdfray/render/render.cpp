@@ -684,6 +684,7 @@ struct Worker {
   CameraRays cam;
   PointEvaluator point;
   PacketField batch;
+  const bool tagged = tape.count(Op::Material) > 0;  // the tape has material tags
   RenderStats stats;
   // Per-ray values of the last packet, for the AOVs (filled only when `record_aov`).
   struct AovSample {
@@ -755,7 +756,11 @@ struct Worker {
     if (nh == 0) return;
     normals(nh, hits, p, hit, nrm);
     MaterialSample mat[L];
-    {
+    // A tape without material tags gives every point no material (the default one): no
+    // evaluation for it.
+    if (!tagged) {
+      for (int k = 0; k < nh; ++k) mat[hits[k]] = MaterialSample{};
+    } else {
       alignas(64) float hx[L], hy[L], hz[L], hf[L];
       MaterialSample hm[L];
       for (int k = 0; k < nh; ++k) hx[k] = p[hits[k]].x, hy[k] = p[hits[k]].y, hz[k] = p[hits[k]].z;
