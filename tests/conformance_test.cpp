@@ -783,12 +783,24 @@ int check_batch(const Tape& t, const Interval (*box)[3], int n, const char* what
   }
   batch.eval(x, y, z, n, out);
   batch.specialise_all(outs, caps);
+  std::mt19937 rng(static_cast<unsigned>(t.size() * 31 + static_cast<size_t>(n)));
+  PointEvaluator whole(t);
   for (int k = 0; k < n; ++k) {
     one.eval(x[k], y[k], z[k]);
     one.specialise(&theirs[k], caps[k]);
     EXPECT_EQ(all[k].to_text(), theirs[k].to_text()) << what << " capped at " << show(caps[k]) << ", lane " << k
                                                      << "\n" << t.to_text();
     if (all[k].to_text() != theirs[k].to_text()) return 0;
+    // And the capped tape computes min(f, cap) of the whole tape's f in its box.
+    PointEvaluator part(all[k]);
+    for (int j = 0; j < 8; ++j) {
+      const vec3 p{sample(x[k], rng), sample(y[k], rng), sample(z[k], rng)};
+      const float f = whole.eval(p), capped = part.eval(p);
+      const float expected = std::isinf(caps[k]) ? f : (f != f ? f : std::min(f, caps[k]));
+      EXPECT_TRUE(same(expected, capped) || (expected == 0.f && capped == 0.f))
+          << what << " capped at " << show(caps[k]) << ": " << show(capped) << " for " << show(f) << "\n" << t.to_text();
+      if (!(same(expected, capped) || (expected == 0.f && capped == 0.f))) return 0;
+    }
   }
   return n;
 }

@@ -213,6 +213,25 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   EXPECT_FALSE(render(small, automatic).stats.pruned);
 }
 
+// A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
+// evaluations (nor do crossings of empty cells): on a tight budget the pruned render runs out
+// of steps less often than the unpruned one.
+TEST(Prune, CappedStepsDoNotSpendTheStepBudget) {
+  Scene s = test::must_load(sphere_scene(300, 96, 54));
+  s.render.max_steps = 24;
+  RenderOptions o;
+  o.prune = RenderOptions::Prune::On;
+  const RenderResult pruned = render(s, o);
+  o.prune = RenderOptions::Prune::Off;
+  const RenderResult whole = render(s, o);
+  ASSERT_EQ(pruned.stats.prune.cap_per_side, 0.25f);
+  const size_t spent = pruned.stats.reasons[static_cast<int>(Termination::MaxSteps)];
+  const size_t spent_whole = whole.stats.reasons[static_cast<int>(Termination::MaxSteps)];
+  EXPECT_GT(spent_whole, 50u);  // the budget is tight
+  // Measured 246 against 807 rays out of steps; 680 when capped steps counted.
+  EXPECT_LT(spent * 2, spent_whole);
+}
+
 // Cells are capped only where nothing reads the field away from the surface: not for soft
 // shadows (their penumbra), ambient occlusion, or the f picture.
 TEST(Prune, CellsAreCappedOnlyWhereTheFieldIsReadNearTheSurfaceAlone) {

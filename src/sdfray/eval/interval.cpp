@@ -564,7 +564,10 @@ void smooth_min_ceilings(float C, const Interval& A, const Interval& B, const In
     return;
   }
   const double k = K.hi;
-  if (*ch == kBoth && C < kInf) {
+  // Both sides infinite of one sign make the blend NaN (inf - inf), which its users do not
+  // ignore: then neither side can stand for the node.
+  const bool inf_nan = (A.hi == kInf && B.hi == kInf) || (A.lo == -kInf && B.lo == -kInf);
+  if (*ch == kBoth && C < kInf && !inf_nan) {
     // A side at or above C + k everywhere: where the value is below C, the blend is off and
     // the other side is the value.
     if (!B.maybe_nan && double(B.lo) >= above(C, k)) *ch = kFirst;

@@ -92,6 +92,15 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   stats_.full_size = full.code.size();
   stats_.mean_leaf_size = b.tape_leaves ? static_cast<double>(b.leaf_total) / static_cast<double>(b.tape_leaves) : 0.0;
   stats_.cap_per_side = options.cap_per_side > 0.f ? options.cap_per_side : 0.f;
+  // Each tape's cap: the constant of the min(..., cap) a capped tape ends in.
+  caps_.assign(tapes_.size(), std::numeric_limits<float>::infinity());
+  if (stats_.cap_per_side > 0.f)
+    for (size_t t = 1; t < tapes_.size(); ++t) {
+      const auto& code = tapes_[t].code;
+      if (code.size() < 2) continue;
+      const Instr& last = code.back();
+      if (last.op == Op::Min && code[last.b].op == Op::Const) caps_[t] = code[last.b].imm;
+    }
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 

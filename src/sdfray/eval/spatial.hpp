@@ -107,6 +107,9 @@ class SpatialField {
   // the field may be NaN).
   float lower_bound(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].lower; }
   const Tape& tape(uint32_t id) const { return tapes_[id]; }
+  // The cap a tape ends in (SpatialOptions::cap_per_side), or infinity: a value equal to it
+  // is a lower bound, not the field.
+  float tape_cap(uint32_t id) const { return caps_[id]; }
   size_t tape_count() const { return tapes_.size(); }
   const SpatialStats& stats() const { return stats_; }
 
@@ -181,6 +184,7 @@ class SpatialField {
   bool has_outer_ = false;
   std::vector<Leaf> leaves_;  // leaves_[0]: outside the region
   std::vector<Tape> tapes_;
+  std::vector<float> caps_;  // per tape: its cap, or infinity
   SpatialStats stats_;
 };
 

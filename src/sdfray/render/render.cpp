@@ -191,7 +191,7 @@ class PacketField {
     for (int i = 1; i < n; ++i) same = same && ids[i] == ids[0];
     if (same) return one(ids[0], x, y, z, n, out, m);
     constexpr int kTable = 256;  // at least twice the lanes: probes stay short
-    static_assert(kTable >= 2 * L);
+    static_assert(kTable >= 2 * L && L < 255);  // group numbers fit a byte, 0xff is "free"
     uint8_t slot_of[kTable];
     std::memset(slot_of, 0xff, sizeof slot_of);
     uint32_t gid[L];
@@ -397,11 +397,15 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   if (!sp || penumbra || (!sp->has_empty_cells() && !cull)) return march_dense(be, n, o, d, tmax, s, out, penumbra);
   // Outside the shape's box (padded well beyond its bounds) there is no surface: a ray out
   // there jumps to where it enters the box, a little inside, or ends if it never does.
+  // (A ten-thousandth of the box, and more than the rounding of points far from the origin.)
   const float box_nudge =
-      cull ? 1e-4f * std::min({cull->hi.x - cull->lo.x, cull->hi.y - cull->lo.y, cull->hi.z - cull->lo.z}) : 0.f;
+      cull ? std::max(1e-4f * std::min({cull->hi.x - cull->lo.x, cull->hi.y - cull->lo.y, cull->hi.z - cull->lo.z}),
+                      1e-6f * std::max({std::fabs(cull->lo.x), std::fabs(cull->lo.y), std::fabs(cull->lo.z),
+                                        std::fabs(cull->hi.x), std::fabs(cull->hi.y), std::fabs(cull->hi.z)}))
+           : 0.f;
   constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float x[L], y[L], z[L], f[L], t[L], omega[L], last_f[L], last_step[L];
-  int live[L], evals[L];
+  int live[L], evals[L], counted[L];  // evaluations, and those against max_steps
   int count = n;
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int i = 0; i < n; ++i) {
@@ -411,6 +415,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     last_f[i] = 0.f;
     last_step[i] = 0.f;
     evals[i] = 0;
+    counted[i] = 0;
     out[i] = MarchResult{};
   }
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
@@ -466,9 +471,12 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       int i = eval_lane[k];
       MarchResult& r = out[i];
       r.steps = ++evals[i];
+      // A value at its cell's cap is a lower bound, a step shorter than the field's: it does
+      // not spend the ray's budget of evaluations (the rounds still bound the loop).
+      if (!(f[k] == sp->tape_cap(eval_id[k]))) ++counted[i];
       // A ray kept for another round, unless its evaluations are spent.
       auto keep = [&] {
-        if (evals[i] < s.max_steps) {
+        if (counted[i] < s.max_steps) {
           live[kept++] = i;
         } else {
           r.t = tmax[i];
@@ -1179,8 +1187,9 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
           // there, and 192 was within noise of the best on 100 and 1,000 spheres and molecule.json.
           so.cap_per_side = 0.25f;
           so.leaf_size = 192;
-          // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon + h).
-          so.cap_floor = 2.f * (s.epsilon + s.normal_h);
+          // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon +
+          // L h, L the field's Lipschitz bound, 1 / relaxation under "auto").
+          so.cap_floor = 2.f * (s.epsilon + s.normal_h / std::min(relaxation, 1.f));
         }
       }
       // A finite shape is indexed finely within its bounds, the rest of the view coarsely.
