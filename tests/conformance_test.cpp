@@ -77,6 +77,7 @@ OpCase case_for(Op op) {
     case Op::MulAdd:
     case Op::AddImm:
     case Op::Length3:
+    case Op::Dist3:
     case Op::Atan:
     case Op::Tan:
       return {true, -10.f, 10.f};
@@ -138,11 +139,11 @@ std::string show(float v) {
   return buf;
 }
 
-// x, y, z and then the op over them.
+// x, y, z and then the op over them (Dist3, which reads the point, with offsets of every sign).
 Tape single_op(Op op, float imm = 0.f) {
   Tape t;
   t.code = {{Op::VarX}, {Op::VarY}, {Op::VarZ}};
-  t.code.push_back({op, 0, 1, 2, imm});
+  t.code.push_back(has_offsets(op) ? dist3_instr(-0.75f, 1.5f, 0.f, imm) : Instr{op, 0, 1, 2, imm});
   return t;
 }
 
@@ -215,7 +216,7 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       }
       continue;
     }
-    const float imm = op == Op::Material ? 3.f : op == Op::AddImm ? -0.75f : 0.f;
+    const float imm = op == Op::Material ? 3.f : op == Op::AddImm ? -0.75f : op == Op::Dist3 ? -0.5f : 0.f;
     Tape t = single_op(op, imm);
     for (int i = 0; i < n; ++i) {
       x[i] = args[start + i][0];
@@ -378,10 +379,16 @@ Tape random_tape(std::mt19937& rng, const std::vector<float>& awk, int ops) {
     };
     Instr in{op, arg(), arg(), arg(), 0.f};
     if (op == Op::Material) in.imm = float(std::uniform_int_distribution<int>(2, 9)(rng));
-    if (op == Op::AddImm)
-      in.imm = std::uniform_int_distribution<int>(0, 5)(rng) == 0
-                   ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
-                   : u(rng);
+    auto immediate = [&] {
+      return std::uniform_int_distribution<int>(0, 5)(rng) == 0
+                 ? awk[std::uniform_int_distribution<size_t>(0, awk.size() - 1)(rng)]
+                 : u(rng);
+    };
+    if (op == Op::AddImm) in.imm = immediate();
+    if (op == Op::Dist3) {
+      const float ox = immediate(), oy = immediate(), oz = immediate();
+      in = dist3_instr(ox, oy, oz, immediate());
+    }
     t.code.push_back(in);
   }
   return t;

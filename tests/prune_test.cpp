@@ -55,7 +55,7 @@ TEST(Prune, IntervalOfASquareIsNeverNegative) {
 TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
   Scene s = test::must_load(sphere_scene(300, 64, 36));
   Tape tape = compile(s);
-  ASSERT_GT(tape.code.size(), 2000u);
+  ASSERT_GT(tape.code.size(), 900u);  // three instructions a sphere (dist3, min, material)
   const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
   SpatialField field(tape, region, 3, SpatialOptions::for_dim(3));
   EXPECT_GT(field.tape_count(), 50u);

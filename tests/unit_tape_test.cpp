@@ -44,6 +44,8 @@ bool adds_constant_to_var(const Tape& t) {
   };
   for (const Instr& in : t.code) {
     if (in.op == Op::AddImm && is_var(in.a) && in.imm != 0.f) return true;  // x + c, fused
+    if (in.op == Op::Dist3 && (offset_of(in, 0) != 0.f || offset_of(in, 1) != 0.f || offset_of(in, 2) != 0.f))
+      return true;  // |p + o| + r, fused
     if (in.op != Op::Add && in.op != Op::Sub) continue;
     if ((is_var(in.a) && is_nonzero_const(in.b)) || (is_var(in.b) && is_nonzero_const(in.a)))
       return true;
@@ -73,6 +75,13 @@ std::string canonical(const Tape& t) {
     if (info.arity >= 2) out += " " + name[in.b];
     if (info.arity >= 3) out += " " + name[in.c];
     if (in.op == Op::Material) out += " #" + std::to_string(static_cast<int>(in.imm));
+    if (in.op == Op::AddImm || in.op == Op::Dist3) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, " %.9g", in.imm);
+      if (in.op == Op::Dist3)
+        std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g %.9g", offset_of(in, 0), offset_of(in, 1), offset_of(in, 2), in.imm);
+      out += buf;
+    }
     out += "\n";
   }
   return out + "out " + name.back() + "\n";
@@ -205,14 +214,13 @@ TEST(UnitTapePasses, DeadCodeIsRemoved) {
   EXPECT_EQ(t.output(), 1u);
 }
 
-// finish() fuses x + constant (the constant becomes the immediate) and the length of a
-// 3-vector (sqrt(fma(a, a, fma(b, b, square(c))))) where its parts have no other user: the
-// same floats, fewer instructions. A part used elsewhere stays, and so does the pattern.
+// finish() fuses x + constant (the constant becomes the immediate), the length of a 3-vector
+// (sqrt(fma(a, a, fma(b, b, square(c))))), and the length of the point plus an offset, plus a
+// constant (dist3: a moved sphere), where the parts have no other user: the same floats,
+// fewer instructions. A part used elsewhere stays, and so does the pattern.
 TEST(UnitTapePasses, FusedFormsComputeTheSameFloats) {
   const Tape sphere = tape_of("sphere(0.5).translate([0.25, -1, 3])");
-  EXPECT_EQ(sphere.to_text(),
-            "_0 var-x\n_1 var-y\n_2 var-z\n_3 add-imm _0 -0.25\n_4 add-imm _1 1\n_5 add-imm _2 -3\n"
-            "_6 length3 _3 _4 _5\n_7 add-imm _6 -0.5\n");
+  EXPECT_EQ(sphere.to_text(), "_0 dist3 -0.25 1 -3 -0.5\n");
   // The same field unfused, by hand: the floats are the fused tape's, bit for bit.
   Tape plain;
   plain.dim = 3;
@@ -235,6 +243,38 @@ TEST(UnitTapePasses, FusedFormsComputeTheSameFloats) {
   const Tape kept = b.finish(b.emit(Op::Add, b.emit(Op::Sqrt, sq), sq), 3);
   EXPECT_EQ(kept.count(Op::Length3), 0u) << kept.to_text();
   EXPECT_EQ(kept.count(Op::Sqrt), 1u) << kept.to_text();
+  // A moved coordinate also used elsewhere: the distance is fused (it adds the offset itself)
+  // and the coordinate stays for its other user; a length used elsewhere is not.
+  TapeBuilder b2;
+  const uint32_t mx = b2.emit(Op::Add, b2.var(0), b2.constant(0.5f));
+  const uint32_t len = b2.emit(Op::Sqrt, b2.emit(Op::MulAdd, mx, mx, b2.emit(Op::MulAdd, b2.var(1), b2.var(1),
+                                                                           b2.emit(Op::Square, b2.var(2)))));
+  const Tape shared = b2.finish(b2.emit(Op::Mul, b2.emit(Op::Add, len, b2.constant(-1.f)), mx), 3);
+  EXPECT_EQ(shared.to_text(), "_0 var-x\n_1 add-imm _0 0.5\n_2 dist3 0.5 0 0 -1\n_3 mul _1 _2\n");
+  const Tape twice = b2.finish(b2.emit(Op::Mul, b2.emit(Op::Add, len, b2.constant(-1.f)), len), 3);
+  EXPECT_EQ(twice.count(Op::Dist3), 0u) << twice.to_text();
+  EXPECT_EQ(twice.count(Op::Length3), 1u) << twice.to_text();
+  PointEvaluator s1(shared);
+  Tape shared_plain;
+  shared_plain.code = {{Op::VarX}, {Op::Const, 0, 0, 0, 0.5f}, {Op::Add, 0, 1}, {Op::VarY}, {Op::VarZ}, {Op::Square, 4},
+                       {Op::MulAdd, 3, 3, 5}, {Op::MulAdd, 2, 2, 6}, {Op::Sqrt, 7}, {Op::Const, 0, 0, 0, -1.f},
+                       {Op::Add, 8, 9}, {Op::Mul, 10, 2}};
+  PointEvaluator s2(shared_plain);
+  for (int i = 0; i < 200; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    ASSERT_EQ(std::bit_cast<uint32_t>(s1.eval(p)), std::bit_cast<uint32_t>(s2.eval(p)));
+  }
+  // A sphere at the origin: zero offsets (x + 0 would be x, but for the sign of a zero,
+  // which its square loses), the same floats as the plain tape at signed zeros too.
+  const Tape centred = tape_of("sphere(2)");
+  ASSERT_EQ(centred.to_text(), "_0 dist3 0 0 0 -2\n");
+  Tape by_hand;
+  by_hand.code = {{Op::VarX}, {Op::VarY}, {Op::VarZ}, {Op::Square, 2}, {Op::MulAdd, 1, 1, 3}, {Op::MulAdd, 0, 0, 4},
+                  {Op::Sqrt, 5},  {Op::Const, 0, 0, 0, -2.f}, {Op::Add, 6, 7}};
+  PointEvaluator c1(centred), c2(by_hand);
+  for (float v : {0.f, -0.f, 1e-30f, -3.f, 1e30f, std::numeric_limits<float>::infinity()})
+    for (const vec3 p : {vec3{v, 0.f, -0.f}, vec3{-0.f, v, 0.f}, vec3{v, v, v}})
+      EXPECT_EQ(std::bit_cast<uint32_t>(c1.eval(p)), std::bit_cast<uint32_t>(c2.eval(p))) << v;
 }
 
 TEST(UnitTapePasses, TapeDimension) {

@@ -194,6 +194,18 @@ TEST(UnitVm, EveryVmOperation) {
   }
 }
 
+// sdfray's fused instructions (which `dump --tape` prints) are not operations of the format.
+TEST(UnitVm, FusedInstructionsAreNotVmOperations) {
+  for (const char* clause : {"_1 dist3", "_1 add-imm _0", "_1 length3 _0 _0 _0"}) {
+    LoadResult r = load_vm_text("t.vm", std::string("_0 var-x\n") + clause + "\n");
+    EXPECT_FALSE(r.scene) << clause;
+    ASSERT_TRUE(r.error) << clause;
+    const std::string op = std::string(clause).substr(3, std::string(clause).find(' ', 3) - 3);
+    EXPECT_NE(r.error->format().find("t.vm:2:4: error: unknown operation `" + op + "`"), std::string::npos)
+        << r.error->format();
+  }
+}
+
 TEST(UnitVm, MissingFileIsAnError) {
   LoadResult r = load_vm_file("/nonexistent/dir/none.vm");
   EXPECT_FALSE(r.scene);

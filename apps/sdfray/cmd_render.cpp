@@ -275,7 +275,7 @@ int run_render(const RenderCliOptions& o) {
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
                     {"build_seconds", st.prune.seconds},
                     {"method", st.prune.screen_tiles ? "tiles" : "cells"}, {"decided", st.prune.empty},
-                    {"cap_per_side", st.prune.cap_per_side}};
+                    {"cap_per_side", st.prune.cap_per_side}, {"blocks", st.prune.blocks}};
     j["jit"] = st.jit;
     j["jit_seconds"] = st.jit_seconds;
     j["relaxation"] = field.relaxation;
@@ -359,7 +359,7 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");
   app.add_flag("--json", o->json, "Print the statistics as JSON");
   app.add_flag("--quiet", o->quiet, "No progress bar");
-  app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for any field (the default: 2D fields of 256 instructions or more, 3D of 512 or more)");
+  app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for any field (the default: 2D fields of 256 instructions or more, 3D of 128 or more)");
   app.add_flag("--jit", o->jit, "Compile the tape to machine code even for a small render (the default: large ones)");
   app.add_flag("--no-jit", o->no_jit, "Interpret the tape instead of compiling it to machine code (same image)");
   app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no pruning; the same image: 2D sign pictures to the byte, 3D within a fraction of a level, where rays cross empty cells in one step)");

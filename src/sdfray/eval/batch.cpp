@@ -63,6 +63,15 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
     const uint32_t idx = prog[pi];
     const Instr& in = code[idx];
     float* __restrict o = base + size_t(idx) * L;
+    if (in.op == Op::Dist3) {  // (its argument fields are offsets, not slots)
+      const float ox = offset_of(in, 0), oy = offset_of(in, 1), oz = offset_of(in, 2), r = in.imm;
+      for (int blk = 0; blk < n; blk += kBlock)
+        for (int i = blk; i < blk + kBlock; ++i) {
+          const float dx = x[i] + ox, dy = y[i] + oy, dz = z[i] + oz;
+          o[i] = std::sqrt(std::fma(dx, dx, std::fma(dy, dy, dz * dz))) + r;
+        }
+      continue;
+    }
     const float* __restrict a = base + size_t(in.a) * L;
     const float* __restrict b = base + size_t(in.b) * L;
     const float* __restrict c = base + size_t(in.c) * L;
@@ -127,6 +136,7 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
         break;
       }
       case Op::Length3: SDFRAY_LANES(std::sqrt(std::fma(a[i], a[i], std::fma(b[i], b[i], c[i] * c[i])))) break;
+      case Op::Dist3: break;  // (above)
     }
 #undef SDFRAY_LANES
   }

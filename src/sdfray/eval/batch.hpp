@@ -18,7 +18,7 @@ class JitKernel;
 
 class BatchEvaluator {
  public:
-  static constexpr int kLanes = 128;
+  static constexpr int kLanes = 256;
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, false); }

@@ -152,6 +152,13 @@ Interval length3_iv(const Interval& a, const Interval& b, const Interval& c) {
   return sqrt_iv(square_add_iv(a, square_add_iv(b, {m.lo * m.lo, m.hi * m.hi, c.maybe_nan})));
 }
 
+// Dist3: |p + o| + r, as the instructions it fuses (three x + constant, length3, + r).
+Interval dist3_iv(const Interval* p, float ox, float oy, float oz, float r) {
+  const Interval l = length3_iv(add_iv(p[0], Interval::point(ox)), add_iv(p[1], Interval::point(oy)),
+                                add_iv(p[2], Interval::point(oz)));
+  return add_iv(l, Interval::point(r));
+}
+
 // sin over [lo, hi] (finite, |x| <= kTrigReduceLimit) from the true function in double; the
 // maxima are at pi/2 + 2 pi k, the minima at -pi/2 + 2 pi k. `phase` shifts to cos.
 Interval sin_range(float lo, float hi, double phase, bool nan) {
@@ -446,6 +453,8 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       return add_iv(a, Interval::point(imm));
     case Op::Length3:
       return length3_iv(a, b, c);
+    case Op::Dist3:  // (zero offsets: the instruction's are read where it is at hand)
+      return dist3_iv(point, 0.f, 0.f, 0.f, imm);
   }
   return Interval::everything();
 }
@@ -492,6 +501,9 @@ Interval IntervalEvaluator::eval(Interval x, Interval y, Interval z) {
         break;
       case Op::Length3:
         v[i] = length3_iv(v[in.a], v[in.b], v[in.c]);
+        break;
+      case Op::Dist3:
+        v[i] = dist3_iv(point, offset_of(in, 0), offset_of(in, 1), offset_of(in, 2), in.imm);
         break;
       case Op::Min:
         v[i] = min_iv(v[in.a], v[in.b]);
@@ -700,12 +712,7 @@ void IntervalEvaluator::specialise(Tape* out, float cap) {
         continue;
       }
     }
-    Instr e = in;
-    const int arity = op_arity(in.op);
-    e.a = arity >= 1 ? alias_[in.a] : 0;
-    e.b = arity >= 2 ? alias_[in.b] : 0;
-    e.c = arity >= 3 ? alias_[in.c] : 0;
-    out->code.push_back(e);
+    out->code.push_back(renumbered(in, [&](uint32_t arg) { return alias_[arg]; }));
     alias_[i] = count++;
   }
   append_cap(out, slots_[n - 1], cap);
@@ -883,6 +890,45 @@ void smooth_min_lanes(v8f al, v8f ah, v8i an, v8f bl, v8f bh, v8i bn, v8f kl, v8
 }
 }  // namespace
 
+// Eight lanes of enclosures.
+struct Lanes {
+  v8f lo, hi;
+  v8i nan;
+};
+inline Lanes point_lanes(float v) {
+  const Interval p = Interval::point(v);
+  return {splat(p.lo), splat(p.hi), v8i{} - (p.maybe_nan ? 1 : 0)};
+}
+// add_iv lane by lane.
+inline Lanes add_lanes(const Lanes& a, const Lanes& b) {
+  const v8f inf = splat(kInf), ninf = splat(-kInf);
+  const v8f l = a.lo + b.lo, h = a.hi + b.hi;
+  const v8i inf_nan = ((a.lo == ninf) & (b.hi == inf)) | ((a.hi == inf) & (b.lo == ninf));
+  const v8i ln = isnan(l), hn = isnan(h);
+  return {pick(ln, ninf, l), pick(hn, inf, h), a.nan | b.nan | inf_nan | ln | hn};
+}
+// length3_iv lane by lane: square(c) (abs_iv's magnitudes), two fused squares added (the
+// evaluator's magnitudes), the square root.
+inline Lanes length3_lanes(const Lanes& a, const Lanes& b, const Lanes& c) {
+  const v8f inf = splat(kInf), ninf = splat(-kInf), zero = splat(0.f);
+  const v8i all = v8i{} - 1;
+  const v8i pos = c.lo >= zero, neg = c.hi <= zero;
+  const v8f cm_lo = pick(pos, c.lo, pick(neg, -c.hi, zero)), cm_hi = pick(pos, c.hi, pick(neg, -c.lo, vmax(-c.lo, c.hi)));
+  v8f sl = cm_lo * cm_lo, sh = cm_hi * cm_hi;
+  v8i sn = c.nan;
+  auto square_add = [&](const Lanes& x) {
+    const v8f ml = pick(x.lo > zero, x.lo, pick(x.hi < zero, -x.hi, zero)), mh = vmax(vabs(x.lo), vabs(x.hi));
+    const v8f l = vfma(ml, ml, sl), h = vfma(mh, mh, sh);
+    const v8i bad = isnan(l) | isnan(h);
+    const v8i inf_nan = (mh == inf) & (sl == ninf);
+    sl = pick(bad, ninf, l), sh = pick(bad, inf, h), sn = pick(bad, all, x.nan | sn | inf_nan);
+  };
+  square_add(b);
+  square_add(a);
+  const v8i none = sh < zero;
+  return {pick(none, ninf, vsqrt(vmax(sl, zero))), pick(none, inf, vsqrt(vmax(sh, zero))), pick(none, all, sn | (sl < zero))};
+}
+
 void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z, int n, Interval* out) {
   constexpr int L = kLanes;
   const auto& code = tape_->code;
@@ -990,27 +1036,20 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         break;
       }
       case Op::Length3: {
-        // length3_iv lane by lane: square(c) (abs_iv's magnitudes), two fused squares added
-        // (the evaluator's magnitudes), the square root.
-        const v8f cl = load(lo + ic), chi = load(hi + ic);
-        const v8i pos = cl >= zero, neg = chi <= zero;
-        const v8f cm_lo = pick(pos, cl, pick(neg, -chi, zero)), cm_hi = pick(pos, chi, pick(neg, -cl, vmax(-cl, chi)));
-        v8f sl = cm_lo * cm_lo, sh = cm_hi * cm_hi;
-        v8i sn = load(nn + ic);
-        auto square_add = [&](size_t ix) {
-          const v8f xl = load(lo + ix), xh = load(hi + ix);
-          const v8f ml = pick(xl > zero, xl, pick(xh < zero, -xh, zero)), mh = vmax(vabs(xl), vabs(xh));
-          const v8f l = vfma(ml, ml, sl), h = vfma(mh, mh, sh);
-          const v8i bad = isnan(l) | isnan(h);
-          const v8i inf_nan = (mh == inf) & (sl == ninf);
-          sl = pick(bad, ninf, l), sh = pick(bad, inf, h), sn = pick(bad, all, load(nn + ix) | sn | inf_nan);
-        };
-        square_add(ib);
-        square_add(ia);
-        const v8i none = sh < zero;
-        store(ol, pick(none, ninf, vsqrt(vmax(sl, zero))));
-        store(oh, pick(none, inf, vsqrt(vmax(sh, zero))));
-        store(on, pick(none, all, sn | (sl < zero)));
+        auto at = [&](size_t ix) { return Lanes{load(lo + ix), load(hi + ix), load(nn + ix)}; };
+        const Lanes r = length3_lanes(at(ia), at(ib), at(ic));
+        store(ol, r.lo);
+        store(oh, r.hi);
+        store(on, r.nan);
+        break;
+      }
+      case Op::Dist3: {
+        Lanes d[3];
+        for (int a = 0; a < 3; ++a) d[a] = add_lanes(Lanes{var_lo[a], var_hi[a], var_nan[a]}, point_lanes(offset_of(in, a)));
+        const Lanes r = add_lanes(length3_lanes(d[0], d[1], d[2]), point_lanes(in.imm));
+        store(ol, r.lo);
+        store(oh, r.hi);
+        store(on, r.nan);
         break;
       }
       case Op::Min:
@@ -1301,9 +1340,12 @@ void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
     // Every lane's slot is written, branch-free (a lane that does not emit leaves its count
     // where it was, so its next instruction overwrites this one); lanes taken one by one
     // through their bits mispredicted and stalled on the spilled vectors.
-    for (int k = 0; k < L; ++k)
-      dst[k][count[k]] = Instr{in.op, static_cast<uint32_t>(aa[k]), static_cast<uint32_t>(ab[k]),
-                               static_cast<uint32_t>(ac[k]), in.imm};
+    if (has_offsets(in.op))
+      for (int k = 0; k < L; ++k) dst[k][count[k]] = in;
+    else
+      for (int k = 0; k < L; ++k)
+        dst[k][count[k]] = Instr{in.op, static_cast<uint32_t>(aa[k]), static_cast<uint32_t>(ab[k]),
+                                 static_cast<uint32_t>(ac[k]), in.imm};
     count = count - emit;  // each emitting lane's mask is -1
   }
   alignas(32) int32_t n_out[L];

@@ -120,6 +120,17 @@ class Emitter {
         store_slot(n);
         continue;
       }
+      if (in.op == Op::Dist3) {  // |p + o| + r, as apply_dist3 rounds it
+        llvm::Value* d[3];
+        for (int axis = 0; axis < 3; ++axis) {
+          if (!point[axis]) point[axis] = load(args[axis]);
+          d[axis] = b_.CreateFAdd(point[axis], splat(offset_of(in, axis)));
+        }
+        llvm::Value* sq = fma(d[0], d[0], fma(d[1], d[1], b_.CreateFMul(d[2], d[2])));
+        v[n] = b_.CreateFAdd(intrinsic(llvm::Intrinsic::sqrt, {sq}), splat(in.imm));
+        store_slot(n);
+        continue;
+      }
       v[n] = op(in, a, bb, c);
       store_slot(n);
       if (long_tape && n % kChunk == kChunk - 1) {
@@ -267,6 +278,7 @@ class Emitter {
       case Op::MulAdd: return fma(a, b, c);
       case Op::AddImm: return b_.CreateFAdd(a, splat(in.imm));
       case Op::Length3: return intrinsic(llvm::Intrinsic::sqrt, {fma(a, a, fma(b, b, b_.CreateFMul(c, c)))});
+      case Op::Dist3: return nullptr;  // by the caller
     }
     return splat(std::numeric_limits<float>::quiet_NaN());
   }

@@ -17,7 +17,7 @@ T run_tape(const Tape& tape, const T point[3], std::vector<T>& slots) {
   const size_t n = tape.code.size();
   for (size_t i = 0; i < n; ++i) {
     const Instr& in = code[i];
-    v[i] = apply_op<T>(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+    v[i] = apply_instr<T>(in, v, point);
   }
   return v[n - 1];
 }

@@ -7,6 +7,7 @@
 #include <deque>
 #include <memory>
 #include <thread>
+#include <stdexcept>
 #include <string>
 #include <unordered_map>
 
@@ -75,6 +76,12 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
                            const Bounds* outer)
     : dim_(dim), skip_nudge_(options.skip_nudge) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The grid entries hold a leaf's index in 24 bits and an empty cell's depth in 4.
+  if (options.top + std::max(options.block, options.outer_block) > static_cast<int>(kDepthBits) ||
+      std::max(options.block, options.outer_block) > 7 || options.top < 0 || options.block < 0 || options.outer_block < 0)
+    throw std::invalid_argument("SpatialField: top + block must be at most 15 levels, blocks at most 7");
+  SpatialOptions bounded = options;
+  bounded.max_cells = std::min<size_t>(options.max_cells, kLeafMask - 1);
   Builder b{full, {}, 0, 0, 0, 0, {}, IntervalEvaluator(full)};
   tapes_.push_back(full);
   b.index.emplace(hash_of(full), 0u);
@@ -84,9 +91,9 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   // could leave the outer one nothing, and every ray's first steps the whole tape).
   if (outer) {
     has_outer_ = true;
-    build_grid(b, outer_, *outer, options.top, options.outer_block, options, 0.25, &region);
+    build_grid(b, outer_, *outer, options.top, options.outer_block, bounded, 0.25, &region);
   }
-  build_grid(b, inner_, region, options.top, options.block, options, 1.0, nullptr);
+  build_grid(b, inner_, region, options.top, options.block, bounded, 1.0, nullptr);
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
@@ -107,6 +114,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
 void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block,
                               const SpatialOptions& options, double share, const Bounds* served) {
   const int depth_max = top + block;
+  g.depth_max = depth_max;
   g.fine_f = static_cast<float>(1u << depth_max);
   g.top_n = 1u << top;
   g.block = block;
@@ -115,6 +123,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   const vec3 cell = size / g.fine_f;
   g.scale = vec3{g.fine_f / size.x, g.fine_f / size.y, dim_ == 3 ? g.fine_f / size.z : 0.f};
   if (dim_ == 2) g.lo.z = 0.f;
+  g.cell_min = cell.x;
+  for (int a = 1; a < dim_; ++a) g.cell_min = std::min(g.cell_min, cell[a]);
 
   // The octree, depth first, so that only the leaves' tapes are kept. A cell covers finest
   // cells [i, i + 2^(depth_max - depth)) per axis; its box for the interval is widened by a
@@ -306,16 +316,11 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       }
       Leaf leaf;
       leaf.tape = id;
-      leaf.empty = empty;
       if (!r.maybe_nan) leaf.lower = r.lo;
-      for (int a = 0; a < dim_; ++a) {
-        leaf.lo[a] = region.lo[a] + static_cast<float>(i[a]) * cell[a];
-        leaf.hi[a] = region.lo[a] + static_cast<float>(i[a] + span) * cell[a];
-      }
-      leaf.extent = std::min(leaf.hi.x - leaf.lo.x, leaf.hi.y - leaf.lo.y);
-      if (dim_ == 3) leaf.extent = std::min(leaf.extent, leaf.hi.z - leaf.lo.z);
       c.empty += empty;
-      cs[cell_index].value = static_cast<uint32_t>(c.leaves->size()) | sign;
+      // An empty cell's entry also holds its depth: crossing it needs its box, not its leaf.
+      const uint32_t crossed = empty ? kEmpty | (static_cast<uint32_t>(depth) << kDepthShift) : 0u;
+      cs[cell_index].value = static_cast<uint32_t>(c.leaves->size()) | sign | crossed;
       c.leaves->push_back(leaf);
       if (!(empty || inside)) c.leaf_total += n, ++c.tape_leaves;
       return;
@@ -474,15 +479,21 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   stats_.leaves = leaves_.size() - 1;
 
   // Flatten into the two grids.
-  const uint32_t tz_n = dim_ == 3 ? g.top_n : 1, bz_n = dim_ == 3 ? (1u << block) : 1;
-  const uint32_t bn = 1u << block;
-  g.block_cells = size_t(bn) * bn * bz_n;
-  // A refined top cell's block: each cell below it, from depth `d`, writes its leaf's value
-  // over the block's entries it covers (from x, y, z), once (finding every entry from the top
-  // cell down had cost molecule.json's index 19 ms).
-  auto fill = [&](auto& self, uint32_t c, int d, uint32_t x, uint32_t y, uint32_t z, uint32_t* out) -> void {
-    const uint32_t span = 1u << (depth_max - d);
-    if (cells[c].child == 0 || d == depth_max) {
+  const uint32_t tz_n = dim_ == 3 ? g.top_n : 1;
+  // The levels below depth d that cell c's subtree reaches (0 for a leaf).
+  auto levels_below = [&](auto& self, uint32_t c, int d) -> int {
+    if (cells[c].child == 0 || d == depth_max) return 0;
+    int most = 0;
+    for (int k = 0; k < fan; ++k) most = std::max(most, self(self, cells[c].child + static_cast<uint32_t>(k), d + 1));
+    return most + 1;
+  };
+  // A refined top cell's block of 2^levels entries per axis: each cell below it, from depth
+  // `d`, writes its leaf's value over the block's entries it covers (from x, y, z), once
+  // (finding every entry from the top cell down had cost molecule.json's index 19 ms).
+  auto fill = [&](auto& self, uint32_t c, int d, int levels, uint32_t x, uint32_t y, uint32_t z,
+                  uint32_t* out) -> void {
+    const uint32_t span = 1u << (top + levels - d), bn = 1u << levels;
+    if (cells[c].child == 0 || d == top + levels) {
       const uint32_t v = cells[c].value, zs = dim_ == 3 ? span : 1;
       for (uint32_t k = z; k < z + zs; ++k)
         for (uint32_t j = y; j < y + span; ++j) std::fill_n(out + (size_t(k) * bn + j) * bn + x, span, v);
@@ -490,8 +501,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     }
     const uint32_t half = span / 2;
     for (int k = 0; k < fan; ++k)
-      self(self, cells[c].child + static_cast<uint32_t>(k), d + 1, x + (k & 1) * half, y + ((k >> 1) & 1) * half,
-           z + (dim_ == 3 ? ((k >> 2) & 1) * half : 0u), out);
+      self(self, cells[c].child + static_cast<uint32_t>(k), d + 1, levels, x + (k & 1) * half,
+           y + ((k >> 1) & 1) * half, z + (dim_ == 3 ? ((k >> 2) & 1) * half : 0u), out);
   };
   g.top.assign(size_t(g.top_n) * g.top_n * tz_n, 0);
   // The top grid the same way: a leaf above the top level writes its value over the top
@@ -507,10 +518,15 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
       return;
     }
     if (d == top) {
-      const size_t bi = g.blocks.size() / g.block_cells;
-      g.top[(size_t(z) * g.top_n + y) * g.top_n + x] = kBlockFlag | static_cast<uint32_t>(bi);
-      g.blocks.resize(g.blocks.size() + g.block_cells);
-      fill(fill, c, top, 0, 0, 0, g.blocks.data() + bi * g.block_cells);
+      const int levels = levels_below(levels_below, c, d);
+      const size_t at = g.blocks.size();
+      const size_t n = size_t(1) << (levels * (dim_ == 3 ? 3 : 2));
+      if (at + n > kBlockOffset) throw std::length_error("SpatialField: the index's blocks outgrew their entries");
+      g.top[(size_t(z) * g.top_n + y) * g.top_n + x] =
+          kBlockFlag | (static_cast<uint32_t>(levels) << kBlockLevelShift) | static_cast<uint32_t>(at);
+      g.blocks.resize(at + n);
+      fill(fill, c, top, levels, 0, 0, 0, g.blocks.data() + at);
+      ++stats_.blocks;
       return;
     }
     const uint32_t half = span / 2;
@@ -520,7 +536,6 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   };
   fill_top(fill_top, 0, 0, 0, 0, 0);
   b.cells += cells.size();
-  stats_.blocks += g.blocks.size() / g.block_cells;
 }
 
 Bounds marching_region(const std::vector<vec3>& points) {

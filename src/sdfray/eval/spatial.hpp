@@ -92,15 +92,40 @@ class SpatialField {
 
   // The tape to evaluate at p: index 0 is the whole tape (for points outside the region).
   uint32_t tape_at(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].tape; }
+  // For marching through empty cells: the ray direction d as probe() takes it (its inverse
+  // in the inner grid's cell units; computed once per ray).
+  vec3 inverse(vec3 d) const { return inverse_in(inner_, d); }
   // When p's cell is empty (the field exceeds skip_above in all of it): the distance along the
-  // unit direction d from p to where the ray leaves the cell. Otherwise -1.
-  float empty_exit(vec3 p, vec3 d) const { return exit_of(leaves_[entry(p.x, p.y, p.z) & kLeafMask], p, d); }
+  // unit direction d from p to where the ray leaves the cell, and a little past it. Otherwise
+  // -1. The cell's box comes from the grid entry alone (an empty cell's entry holds its
+  // depth), so crossing one loads no leaf.
+  float empty_exit(vec3 p, vec3 d) const {
+    uint32_t tape;
+    const vec3 inv = inverse(d);
+    return probe(p, d, inv, &tape);
+  }
   // empty_exit and tape_at from one lookup: the exit as empty_exit gives it, and in *tape the
-  // tape to evaluate at p.
-  float probe(vec3 p, vec3 d, uint32_t* tape) const {
-    const Leaf& l = leaves_[entry(p.x, p.y, p.z) & kLeafMask];
-    *tape = l.tape;
-    return exit_of(l, p, d);
+  // tape to evaluate at p (`inv`: inverse(d)).
+  float probe(vec3 p, vec3 d, vec3 inv, uint32_t* tape) const {
+    float f[3];
+    const Grid* g = &inner_;
+    uint32_t e = lookup(inner_, p.x, p.y, p.z, f);
+    if (e == kOutside && has_outer_) e = lookup(outer_, p.x, p.y, p.z, f), g = &outer_, inv = inverse_in(outer_, d);
+    if (e == kOutside) e = 0u;
+    if (!(e & kEmpty)) {
+      *tape = leaves_[e & kLeafMask].tape;
+      return -1.f;
+    }
+    *tape = 0;  // (not evaluated)
+    // The cell's box in the grid's finest cells: its depth gives its size, p's cell its corner.
+    const int shift = g->depth_max - static_cast<int>((e >> kDepthShift) & kDepthBits);
+    const float span = static_cast<float>(1u << shift);
+    float t = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < dim_; ++a) {
+      const float lo = static_cast<float>((static_cast<uint32_t>(f[a]) >> shift) << shift);
+      t = std::min(t, ((inv[a] < 0.f ? lo : lo + span) - f[a]) * inv[a]);
+    }
+    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * span * g->cell_min);
   }
   bool has_empty_cells() const { return stats_.empty > 0; }
   // A lower bound of the field at p: its cell's interval (-inf outside the region, or where
@@ -121,55 +146,67 @@ class SpatialField {
   }
 
  private:
-  static constexpr uint32_t kBlockFlag = 1u << 31, kNegative = 1u << 30, kPositive = 1u << 29;
-  static constexpr uint32_t kLeafMask = kPositive - 1;
+  // A grid entry: a block (kBlockFlag, the block's levels below the top cell in 3 bits from
+  // kBlockLevelShift, its first entry in the rest), or a leaf: its index, the sign bits, and
+  // for an empty cell kEmpty and the cell's depth.
+  static constexpr uint32_t kBlockFlag = 1u << 31, kNegative = 1u << 30, kPositive = 1u << 29, kEmpty = 1u << 28;
+  static constexpr int kDepthShift = 24, kBlockLevelShift = 28;
+  static constexpr uint32_t kBlockOffset = (1u << kBlockLevelShift) - 1;
+  static constexpr uint32_t kDepthBits = 15;  // depths up to 15 (SpatialOptions top + block)
+  static constexpr uint32_t kLeafMask = (1u << kDepthShift) - 1;
   struct Leaf {
     uint32_t tape = 0;
-    bool empty = false;
     float lower = -std::numeric_limits<float>::infinity();  // the field's lower bound in the cell
-    vec3 lo{0, 0, 0}, hi{0, 0, 0};  // the cell (unpadded)
-    float extent = 0.f;             // its smallest side
   };
 
-  // One two-level grid: 2^top cells per axis, refined top cells as blocks of 2^block.
+  // One two-level grid: 2^top cells per axis, a refined top cell as a block of 2^levels cells
+  // per axis, levels (at most `block`) as deep as its cells go: a top cell split once has a
+  // block of 8 entries, not one of the finest cells (most blocks of molecule.json's index
+  // are; at 2^9 finest cells per axis its blocks took 7 MB, and the rays' lookups missed
+  // the caches).
   struct Grid {
     vec3 lo{0, 0, 0}, scale{0, 0, 0};
     float fine_f = 0.f;  // finest cells per axis, as a float
+    float cell_min = 0.f;  // the finest cells' smallest side
+    int depth_max = 0;     // the finest cells' depth (top + block)
     uint32_t top_n = 0;
     int block = 0;
-    size_t block_cells = 1;
-    std::vector<uint32_t> top, blocks;  // leaf index | sign bits, or block index | kBlockFlag
+    std::vector<uint32_t> top, blocks;  // leaf entries, or (in top) block entries
   };
   static constexpr uint32_t kOutside = 0xffffffffu;
 
-  uint32_t lookup(const Grid& g, float x, float y, float z) const {
+  // The entry of p's cell, or kOutside; f: p in the grid's finest cells (when not outside).
+  uint32_t lookup(const Grid& g, float x, float y, float z, float* f) const {
     const float fx = (x - g.lo.x) * g.scale.x, fy = (y - g.lo.y) * g.scale.y;
     if (!(fx >= 0.f && fy >= 0.f && fx < g.fine_f && fy < g.fine_f)) return kOutside;
     uint32_t ix = static_cast<uint32_t>(fx), iy = static_cast<uint32_t>(fy), iz = 0;
+    f[0] = fx, f[1] = fy, f[2] = 0.f;
     if (dim_ == 3) {
       const float fz = (z - g.lo.z) * g.scale.z;
       if (!(fz >= 0.f && fz < g.fine_f)) return kOutside;
       iz = static_cast<uint32_t>(fz);
+      f[2] = fz;
     }
     const uint32_t tx = ix >> g.block, ty = iy >> g.block, tz = iz >> g.block;
     const uint32_t e = g.top[(size_t(tz) * g.top_n + ty) * g.top_n + tx];
     if (!(e & kBlockFlag)) return e;
-    const uint32_t m = (1u << g.block) - 1, bn = 1u << g.block;
-    const size_t base = size_t(e & ~kBlockFlag) * g.block_cells;
-    return g.blocks[base + (size_t(iz & m) * bn + (iy & m)) * bn + (ix & m)];
+    const uint32_t levels = (e >> kBlockLevelShift) & 7u, drop = static_cast<uint32_t>(g.block) - levels;
+    const uint32_t m = (1u << levels) - 1;
+    const uint32_t bx = (ix >> drop) & m, by = (iy >> drop) & m, bz = (iz >> drop) & m;
+    return g.blocks[size_t(e & kBlockOffset) + (((size_t(bz) << levels) + by) << levels) + bx];
   }
-  float exit_of(const Leaf& l, vec3 p, vec3 d) const {
-    if (!l.empty) return -1.f;
-    float t = std::numeric_limits<float>::infinity();
-    for (int a = 0; a < dim_; ++a) {
-      if (d[a] > 0.f) t = std::min(t, (l.hi[a] - p[a]) / d[a]);
-      else if (d[a] < 0.f) t = std::min(t, (l.lo[a] - p[a]) / d[a]);
-    }
-    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * l.extent);
+  // Per axis: how far along d one finest cell of g is (1 / (d * scale)); +inf along an
+  // axis d does not move on (either zero).
+  vec3 inverse_in(const Grid& g, vec3 d) const {
+    vec3 inv{0, 0, 0};
+    for (int a = 0; a < 3; ++a)
+      inv[a] = d[a] == 0.f || a >= dim_ ? std::numeric_limits<float>::infinity() : 1.f / (d[a] * g.scale[a]);
+    return inv;
   }
   uint32_t entry(float x, float y, float z) const {
-    uint32_t e = lookup(inner_, x, y, z);
-    if (e == kOutside && has_outer_) e = lookup(outer_, x, y, z);
+    float f[3];
+    uint32_t e = lookup(inner_, x, y, z, f);
+    if (e == kOutside && has_outer_) e = lookup(outer_, x, y, z, f);
     return e == kOutside ? 0u : e;
   }
   struct Builder;

@@ -138,13 +138,49 @@ Tape TapeBuilder::finish(uint32_t out, int dim) const {
     const uint32_t s1 = in.a;
     const Instr& f1 = code_[s1];
     if (f1.op != Op::MulAdd || f1.a != f1.b || users[s1] != 1) continue;
+    // (The inner parts may have other users, as the squares of a coordinate shared by two
+    // shapes do: they stay for those, and the length computes them again in registers.)
     const uint32_t s2 = f1.c;
     const Instr& f2 = code_[s2];
-    if (f2.op != Op::MulAdd || f2.a != f2.b || users[s2] != 1) continue;
+    if (f2.op != Op::MulAdd || f2.a != f2.b) continue;
     const uint32_t s3 = f2.c;
-    if (code_[s3].op != Op::Square || users[s3] != 1) continue;
+    if (code_[s3].op != Op::Square) continue;
     in = Instr{Op::Length3, f1.a, f2.a, code_[s3].a, 0.f};
   }
+  // Then the distance to a point plus a constant, |p + o| + r (a sphere's field, moved): the
+  // length of the point's three coordinates each plus a constant (or the coordinate itself:
+  // x + 0 is x, but for a zero's sign, which its square loses), plus r, as one Dist3 where
+  // the length has no other user (counted again over the fused code). The moved coordinates
+  // may have others (shapes at the same x, say): Dist3 adds its offsets itself.
+  std::vector<uint32_t> fused_users(out + 1, 0);
+  std::fill(live.begin(), live.end(), uint8_t{0});
+  live[out] = 1;
+  for (uint32_t i = out + 1; i-- > 0;) {
+    if (!live[i]) continue;
+    const int arity = op_arity(code[i].op);
+    if (arity >= 1) live[code[i].a] = 1, ++fused_users[code[i].a];
+    if (arity >= 2) live[code[i].b] = 1, ++fused_users[code[i].b];
+    if (arity >= 3) live[code[i].c] = 1, ++fused_users[code[i].c];
+  }
+  // The offset that value v adds to the coordinate `var`, when v is that coordinate plus a
+  // constant (or the coordinate).
+  auto offset = [&](uint32_t v, Op var, float* o) {
+    if (code[v].op == var) return *o = 0.f, true;
+    if (code[v].op != Op::AddImm || code[code[v].a].op != var) return false;
+    *o = code[v].imm;
+    return true;
+  };
+  if (dim == 3)
+    for (uint32_t i = 0; i <= out; ++i) {
+      Instr& in = code[i];
+      if (!live[i] || in.op != Op::AddImm) continue;
+      const uint32_t l = in.a;
+      if (code[l].op != Op::Length3 || fused_users[l] != 1) continue;
+      float ox, oy, oz;
+      if (!offset(code[l].a, Op::VarX, &ox) || !offset(code[l].b, Op::VarY, &oy) || !offset(code[l].c, Op::VarZ, &oz))
+        continue;
+      in = dist3_instr(ox, oy, oz, in.imm);
+    }
   // What the fused code needs, then the live instructions renumbered in order.
   std::fill(live.begin(), live.end(), uint8_t{0});
   live[out] = 1;
@@ -160,13 +196,8 @@ Tape TapeBuilder::finish(uint32_t out, int dim) const {
   tape.dim = dim;
   for (uint32_t i = 0; i <= out; ++i) {
     if (!live[i]) continue;
-    Instr in = code[i];
-    int arity = op_info(in.op).arity;
-    in.a = arity >= 1 ? renumber[in.a] : 0;
-    in.b = arity >= 2 ? renumber[in.b] : 0;
-    in.c = arity >= 3 ? renumber[in.c] : 0;
-    renumber[i] = static_cast<uint32_t>(tape.code.size());
-    tape.code.push_back(in);
+    tape.code.push_back(renumbered(code[i], [&](uint32_t arg) { return renumber[arg]; }));
+    renumber[i] = static_cast<uint32_t>(tape.code.size() - 1);
   }
   return tape;
 }

@@ -51,7 +51,8 @@
   X(Material, 33, 1, "material", Tag)        \
   X(MulAdd, 34, 3, "mul-add", First)         \
   X(AddImm, 35, 1, "add-imm", First)         \
-  X(Length3, 36, 3, "length3", First)
+  X(Length3, 36, 3, "length3", First)       \
+  X(Dist3, 37, 0, "dist3", First)
 
 namespace sdfray {
 
@@ -93,6 +94,18 @@ inline int op_arity(Op op) {
 std::optional<Op> op_from_text(std::string_view text);
 inline bool is_commutative(Op op) {
   return op == Op::Add || op == Op::Mul || op == Op::Min || op == Op::Max || op == Op::Equal;
+}
+
+// Dist3 (a fused form, TapeBuilder::finish): |p + o| + imm, the distance from the point to -o
+// plus a constant, rounded as the instructions it stands for: three x + constant, length3,
+// and + imm. It reads the point, as the Var ops do, and has no arguments: the offset o is
+// kept in the instruction's argument fields, as float bits (has_offsets; apply_instr in
+// ir/tape.hpp reads them).
+inline bool has_offsets(Op op) { return op == Op::Dist3; }
+template <class T>
+SDFRAY_HD T apply_dist3(float ox, float oy, float oz, float imm, const T* point) {
+  const T a = point[0] + T(ox), b = point[1] + T(oy), c = point[2] + T(oz);
+  return sqrt(fma(a, a, fma(b, b, square(c)))) + T(imm);
 }
 
 // The meaning of every opcode, once, over any number type T (float, Dual, Sym, ...).
@@ -139,6 +152,8 @@ SDFRAY_HD T apply_op(Op op, const T& a, const T& b, const T& c, float imm, const
     // square, two fused multiply-adds and the square root it stands for.
     case Op::AddImm: return a + T(imm);
     case Op::Length3: return sqrt(fma(a, a, fma(b, b, square(c))));
+    // (The offsets are in the instruction, not here: apply_instr. Zero offsets: |p| + imm.)
+    case Op::Dist3: return apply_dist3<T>(0.f, 0.f, 0.f, imm, point);
   }
   return a;
 }

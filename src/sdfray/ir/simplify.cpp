@@ -58,13 +58,8 @@ void Simplifier::run(const Tape& in, const uint8_t* choices, Tape* out, Simplify
   uint32_t count = 0;
   for (uint32_t i = 0; i <= root; ++i) {
     if (!live_[i]) continue;
-    Instr ins = code[i];
-    const int arity = arity_of(ins.op);
-    ins.a = arity >= 1 ? renumber_[alias_[ins.a]] : 0;
-    ins.b = arity >= 2 ? renumber_[alias_[ins.b]] : 0;
-    ins.c = arity >= 3 ? renumber_[alias_[ins.c]] : 0;
     renumber_[i] = count;
-    emitted[count++] = ins;
+    emitted[count++] = renumbered(code[i], [&](uint32_t arg) { return renumber_[alias_[arg]]; });
   }
   out->code.resize(count);
   if (stats) *stats = SimplifyStats{n, count, decided};

@@ -18,6 +18,8 @@ std::string Tape::to_text() const {
     if (info.arity >= 3) out += fmt::format(" _{:x}", in.c);
     if (in.op == Op::Material) out += fmt::format(" {}", static_cast<int>(in.imm));
     if (in.op == Op::AddImm) out += fmt::format(" {:.9g}", in.imm);
+    if (in.op == Op::Dist3)
+      out += fmt::format(" {:.9g} {:.9g} {:.9g} {:.9g}", offset_of(in, 0), offset_of(in, 1), offset_of(in, 2), in.imm);
     out += '\n';
   }
   return out;

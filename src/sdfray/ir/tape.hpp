@@ -3,6 +3,7 @@
 // (scene/lower.hpp), .vm files load into it, and every evaluator runs it.
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -13,9 +14,30 @@ namespace sdfray {
 
 struct Instr {
   Op op = Op::Const;
-  uint32_t a = 0, b = 0, c = 0;  // argument value indices (as many as the arity)
+  uint32_t a = 0, b = 0, c = 0;  // argument value indices (as many as the arity); Dist3: its offsets
   float imm = 0.f;               // Const: the value; Material: the material id
 };
+
+// Dist3's offset along axis k (has_offsets): the float in its argument field.
+inline float offset_of(const Instr& in, int k) { return std::bit_cast<float>(k == 0 ? in.a : k == 1 ? in.b : in.c); }
+inline Instr dist3_instr(float ox, float oy, float oz, float imm) {
+  return Instr{Op::Dist3, std::bit_cast<uint32_t>(ox), std::bit_cast<uint32_t>(oy), std::bit_cast<uint32_t>(oz), imm};
+}
+// An instruction over the values of earlier ones (v) and the point: apply_op, with Dist3's
+// offsets read from the instruction.
+template <class T>
+T apply_instr(const Instr& in, const T* v, const T* point) {
+  if (in.op == Op::Dist3) return apply_dist3<T>(offset_of(in, 0), offset_of(in, 1), offset_of(in, 2), in.imm, point);
+  return apply_op<T>(in.op, v[in.a], v[in.b], v[in.c], in.imm, point);
+}
+// An instruction with its arguments renumbered by `map` (the argument fields past its arity
+// zeroed; Dist3's offsets kept).
+template <class Map>
+Instr renumbered(const Instr& in, Map map) {
+  if (has_offsets(in.op)) return in;
+  const int arity = op_arity(in.op);
+  return Instr{in.op, arity >= 1 ? map(in.a) : 0u, arity >= 2 ? map(in.b) : 0u, arity >= 3 ? map(in.c) : 0u, in.imm};
+}
 
 struct Tape {
   std::vector<Instr> code;

@@ -190,19 +190,19 @@ class PacketField {
     bool same = true;
     for (int i = 1; i < n; ++i) same = same && ids[i] == ids[0];
     if (same) return one(ids[0], x, y, z, n, out, m);
-    constexpr int kTable = 256;  // at least twice the lanes: probes stay short
-    static_assert(kTable >= 2 * L && L < 255);  // group numbers fit a byte, 0xff is "free"
-    uint8_t slot_of[kTable];
+    constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
+    static_assert(kTable >= 2 * L && L < 65535);  // group numbers fit 16 bits, 0xffff is "free"
+    uint16_t slot_of[kTable];
     std::memset(slot_of, 0xff, sizeof slot_of);
     uint32_t gid[L];
-    uint8_t group[L];
+    uint16_t group[L];
     int count[L + 1] = {}, ng = 0;
     for (int i = 0; i < n; ++i) {
       const uint32_t id = ids[i];
-      uint32_t h = (id * 2654435761u) >> 24;
-      while (slot_of[h] != 0xff && gid[slot_of[h]] != id) h = (h + 1) & (kTable - 1);
-      if (slot_of[h] == 0xff) {
-        slot_of[h] = static_cast<uint8_t>(ng);
+      uint32_t h = (id * 2654435761u) >> (32 - std::countr_zero(static_cast<unsigned>(kTable)));
+      while (slot_of[h] != 0xffff && gid[slot_of[h]] != id) h = (h + 1) & (kTable - 1);
+      if (slot_of[h] == 0xffff) {
+        slot_of[h] = static_cast<uint16_t>(ng);
         gid[ng++] = id;
       }
       group[i] = slot_of[h];
@@ -406,6 +406,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   constexpr int L = BatchEvaluator::kLanes;
   alignas(64) float x[L], y[L], z[L], f[L], t[L], omega[L], last_f[L], last_step[L];
   int live[L], evals[L], counted[L];  // evaluations, and those against max_steps
+  vec3 inv[L];                        // the directions as SpatialField::probe takes them
   int count = n;
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   for (int i = 0; i < n; ++i) {
@@ -416,6 +417,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     last_step[i] = 0.f;
     evals[i] = 0;
     counted[i] = 0;
+    inv[i] = sp->inverse(d[i]);
     out[i] = MarchResult{};
   }
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
@@ -443,7 +445,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         if (enter >= 0.f) exit = enter + box_nudge;  // crossed like an empty cell
       }
       uint32_t id = 0;
-      if (exit < 0.f) exit = sp->probe(p, d[i], &id);
+      if (exit < 0.f) exit = sp->probe(p, d[i], inv[i], &id);
       if (exit >= 0.f) {
         MarchResult& r = out[i];
         t[i] += exit;
@@ -659,10 +661,10 @@ constexpr int kTile = 16;
 // Tapes shorter than this run whole: their cells' tapes would save less than the lookups and
 // the grouping of lanes cost.
 constexpr size_t kPruneFrom = 256;
-// 3D fields are indexed by default from this size: on unions of random spheres (fused
-// tapes) the index paid 2.1 times at 610 instructions (100 spheres), 1.2 at 302 (50), and
-// lost at 182 (30).
-constexpr size_t kPruneFrom3D = 512;
+// 3D fields are indexed by default from this size: on unions of random spheres at 640 x 360
+// (a sphere two instructions, dist3 and min) the index paid 1.7 times at 200 instructions
+// (100 spheres), broke even at 100 (50) and lost at 60 (30).
+constexpr size_t kPruneFrom3D = 128;
 // Renders of fewer pixels x samples are interpreted (RenderOptions::Jit). Compiling costs
 // about 0.1 ms an instruction; running compiled saves about as much per instruction for every
 // 250,000 pixels (measured on the thesis scene and on unions of spheres).
@@ -1140,7 +1142,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     return result;
   }
   std::fill(result.image.rgb.begin(), result.image.rgb.end(), uint8_t{0});
-  if (prune && tape.code.size() >= kPruneFrom) {
+  if (prune && tape.code.size() >= (scene.dim == 2 ? kPruneFrom : std::min<size_t>(kPruneFrom, kPruneFrom3D))) {
     Bounds region;
     if (scene.dim == 2) {
       const float aspect = static_cast<float>(s.width) / s.height;
@@ -1182,11 +1184,12 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
         if (s.shadows != ShadowMode::Soft && !(s.ao > 0.f) && !(aov && aov->has(Aov::F))) {
           // A quarter of the cell: rays cross a capped cell in a few steps. Capped tapes shrink
           // faster, so leaves may be longer (fewer levels to build). On 10,000 random spheres
-          // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so (leaves of 256); with
-          // the fused instructions of TapeBuilder::finish, leaves of 96 to 256 all gave 0.36 s
-          // there, and 192 was within noise of the best on 100 and 1,000 spheres and molecule.json.
+          // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so (leaves of 256). With
+          // a sphere in two instructions (dist3, min), leaves of 64 ran 10,000 spheres in 2.5 G
+          // instructions (192: 3.6 G), 100 spheres in 0.77 G (96 and more: 1.0 G, the tape
+          // hardly split), molecule.json within 3 % of the best.
           so.cap_per_side = 0.25f;
-          so.leaf_size = 192;
+          so.leaf_size = 64;
           // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon +
           // L h, L the field's Lipschitz bound, 1 / relaxation under "auto").
           so.cap_floor = 2.f * (s.epsilon + s.normal_h / std::min(relaxation, 1.f));
