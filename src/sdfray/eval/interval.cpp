@@ -900,7 +900,7 @@ inline Lanes point_lanes(float v) {
   return {splat(p.lo), splat(p.hi), v8i{} - (p.maybe_nan ? 1 : 0)};
 }
 // add_iv lane by lane.
-inline Lanes add_lanes(const Lanes& a, const Lanes& b) {
+[[gnu::always_inline]] inline Lanes add_lanes(const Lanes& a, const Lanes& b) {
   const v8f inf = splat(kInf), ninf = splat(-kInf);
   const v8f l = a.lo + b.lo, h = a.hi + b.hi;
   const v8i inf_nan = ((a.lo == ninf) & (b.hi == inf)) | ((a.hi == inf) & (b.lo == ninf));
@@ -909,7 +909,7 @@ inline Lanes add_lanes(const Lanes& a, const Lanes& b) {
 }
 // length3_iv lane by lane: square(c) (abs_iv's magnitudes), two fused squares added (the
 // evaluator's magnitudes), the square root.
-inline Lanes length3_lanes(const Lanes& a, const Lanes& b, const Lanes& c) {
+[[gnu::always_inline]] inline Lanes length3_lanes(const Lanes& a, const Lanes& b, const Lanes& c) {
   const v8f inf = splat(kInf), ninf = splat(-kInf), zero = splat(0.f);
   const v8i all = v8i{} - 1;
   const v8i pos = c.lo >= zero, neg = c.hi <= zero;
