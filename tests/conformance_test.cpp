@@ -239,8 +239,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
     for (int i = 0; i < n; ++i) {
       const float ref = point.eval(x[i], y[i], z[i]);
       std::string where = std::string(info.text) + "(" + show(x[i]);
-      if (info.arity >= 2) where += ", " + show(y[i]);
-      if (info.arity >= 3) where += ", " + show(z[i]);
+      if (info.arity >= 2 || has_offsets(op)) where += ", " + show(y[i]);
+      if (info.arity >= 3 || has_offsets(op)) where += ", " + show(z[i]);
       where += ") = " + show(ref);
       EXPECT_TRUE(same(ref, out[i])) << "batch: " << show(out[i]) << " at " << where;
       if (kernel) EXPECT_TRUE(same(ref, jit_out[i])) << "compiled: " << show(jit_out[i]) << " at " << where;
@@ -257,7 +257,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
 TEST(Conformance, AwkwardInputsEveryEvaluator) {
   const std::vector<float> awk = awkward_values();
   for (Op op : kAllOps) {
-    const int arity = op_info(op).arity;
+    // (Dist3 reads the whole point: every triple, as for three arguments.)
+    const int arity = has_offsets(op) ? 3 : op_info(op).arity;
     std::vector<std::array<float, 3>> args;
     for (float a : awk) {
       if (arity < 2) {

@@ -101,6 +101,43 @@ TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
   }
 }
 
+// Crossing an empty cell (its box from the grid entry's depth, no leaf read): the exit is
+// ahead, and nowhere between the point and it does the whole tape's field come down to the
+// threshold; the landing point is past the cell (a further crossing from there, or a tape).
+TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
+  Scene s = test::must_load(sphere_scene(300, 64, 36));
+  Tape tape = compile(s);
+  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  SpatialOptions o = SpatialOptions::for_dim(3);
+  o.skip_above = 0.01f;
+  o.skip_nudge = 0.0025f;
+  SpatialField field(tape, region, 3, o);
+  ASSERT_GT(field.stats().empty, 100u);
+  PointEvaluator whole(tape);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.25f, 1.25f);
+  int crossed = 0, beyond = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    const vec3 d = normalize(vec3{u(rng), u(rng), u(rng)});
+    const float exit = field.empty_exit(p, d);
+    if (exit < 0.f) continue;
+    ++crossed;
+    ASSERT_GT(exit, 0.f);
+    ASSERT_LT(exit, 2.6f * std::sqrt(3.f));
+    for (int k = 0; k <= 16; ++k) {
+      const vec3 q = p + d * (exit * static_cast<float>(k) / 16.f);
+      ASSERT_GT(whole.eval(q), o.skip_above) << "step " << k << " of a crossing of " << exit;
+    }
+    // Landing past the cell: from there the exit (if empty) is not the rest of the same one.
+    const vec3 q = p + d * exit;
+    const float next = field.empty_exit(q, d);
+    beyond += next < 0.f || next > 0.1f * exit || next > 1e-3f;
+  }
+  EXPECT_GT(crossed, 2000);
+  EXPECT_GT(beyond, crossed * 9 / 10);
+}
+
 // Capped cells (SpatialOptions::cap_per_side): each cell's tape computes min(f, cap) for its
 // cell's cap, so at every point it is at most the whole tape's f, and exactly f (bit for bit,
 // with its material) wherever f is below the least cap; built on any number of threads, the

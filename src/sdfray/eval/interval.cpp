@@ -453,8 +453,8 @@ Interval interval_op(Op op, const Interval& a, const Interval& b, const Interval
       return add_iv(a, Interval::point(imm));
     case Op::Length3:
       return length3_iv(a, b, c);
-    case Op::Dist3:  // (zero offsets: the instruction's are read where it is at hand)
-      return dist3_iv(point, 0.f, 0.f, 0.f, imm);
+    case Op::Dist3:  // (its offsets are in the instruction: read where it is at hand)
+      return Interval::everything();
   }
   return Interval::everything();
 }

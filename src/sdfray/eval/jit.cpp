@@ -108,6 +108,12 @@ class Emitter {
     };
     llvm::Value* point[3] = {nullptr, nullptr, nullptr};
     for (size_t n = 0; n < tape.code.size(); ++n) {
+      // (At the top, so that no kind of instruction skips it.)
+      if (long_tape && n > 0 && n % kChunk == 0) {
+        auto* next = llvm::BasicBlock::Create(ctx_, "chunk", fn_);
+        b_.CreateBr(next);
+        b_.SetInsertPoint(next);
+      }
       const Instr& in = tape.code[n];
       const int arity = op_info(in.op).arity;
       llvm::Value* a = arity >= 1 ? v[in.a] : nullptr;
@@ -133,11 +139,6 @@ class Emitter {
       }
       v[n] = op(in, a, bb, c);
       store_slot(n);
-      if (long_tape && n % kChunk == kChunk - 1) {
-        auto* next = llvm::BasicBlock::Create(ctx_, "chunk", fn_);
-        b_.CreateBr(next);
-        b_.SetInsertPoint(next);
-      }
     }
 
     llvm::Value* result = v.empty() ? splat(0.f) : v.back();

@@ -33,9 +33,9 @@ uint64_t hash_of(const Tape& t) {
     h *= 0xff51afd7ed558ccdull;
   };
   for (const Instr& in : t.code) {
-    mix(static_cast<uint64_t>(static_cast<uint8_t>(in.op)) | (static_cast<uint64_t>(in.a) << 8) |
-        (static_cast<uint64_t>(in.b) << 36));
-    mix(static_cast<uint64_t>(in.c) | (static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm)) << 32));
+    mix(static_cast<uint64_t>(static_cast<uint8_t>(in.op)) | (static_cast<uint64_t>(in.a) << 8));
+    mix(static_cast<uint64_t>(in.b) | (static_cast<uint64_t>(in.c) << 32));  // (all 32 bits: dist3's offsets)
+    mix(static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm)));
   }
   return h ^ (h >> 29);
 }
@@ -477,6 +477,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   }
   b.stored = head.stored;
   stats_.leaves = leaves_.size() - 1;
+  // (The cell budget keeps them far below; a grid entry has 24 bits for a leaf.)
+  if (leaves_.size() > kLeafMask) throw std::length_error("SpatialField: more leaves than a grid entry can name");
 
   // Flatten into the two grids.
   const uint32_t tz_n = dim_ == 3 ? g.top_n : 1;

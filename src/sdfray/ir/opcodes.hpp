@@ -152,8 +152,8 @@ SDFRAY_HD T apply_op(Op op, const T& a, const T& b, const T& c, float imm, const
     // square, two fused multiply-adds and the square root it stands for.
     case Op::AddImm: return a + T(imm);
     case Op::Length3: return sqrt(fma(a, a, fma(b, b, square(c))));
-    // (The offsets are in the instruction, not here: apply_instr. Zero offsets: |p| + imm.)
-    case Op::Dist3: return apply_dist3<T>(0.f, 0.f, 0.f, imm, point);
+    // The offsets are in the instruction, not here: apply_instr. (NaN, not a wrong distance.)
+    case Op::Dist3: return T(__builtin_nanf(""));
   }
   return a;
 }
