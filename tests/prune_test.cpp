@@ -38,6 +38,10 @@ std::string sphere_scene(int n, int width, int height) {
   return s + ";\n";
 }
 
+// The index tests' field: 300 of those spheres, and the region they index.
+Tape spheres_tape() { return compile(test::must_load(sphere_scene(300, 64, 36))); }
+Bounds spheres_region() { return Bounds::box(vec3(-1.3f), vec3(1.3f)); }
+
 TEST(Prune, IntervalOfASquareIsNeverNegative) {
   Tape t;
   t.code = {{Op::VarX, 0, 0, 0, 0.f}, {Op::Mul, 0, 0, 0, 0.f}, {Op::Const, 0, 0, 0, 0.5f},
@@ -53,10 +57,9 @@ TEST(Prune, IntervalOfASquareIsNeverNegative) {
 }
 
 TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
-  Scene s = test::must_load(sphere_scene(300, 64, 36));
-  Tape tape = compile(s);
+  const Tape tape = spheres_tape();
   ASSERT_GT(tape.code.size(), 900u);  // three instructions a sphere (dist3, min, material)
-  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  const Bounds region = spheres_region();
   SpatialField field(tape, region, 3, SpatialOptions::for_dim(3));
   EXPECT_GT(field.tape_count(), 50u);
   EXPECT_LT(field.stats().mean_leaf_size, tape.code.size() / 10.0);
@@ -105,9 +108,8 @@ TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
 // ahead, and nowhere between the point and it does the whole tape's field come down to the
 // threshold; the landing point is past the cell (a further crossing from there, or a tape).
 TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
-  Scene s = test::must_load(sphere_scene(300, 64, 36));
-  Tape tape = compile(s);
-  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  const Tape tape = spheres_tape();
+  const Bounds region = spheres_region();
   SpatialOptions o = SpatialOptions::for_dim(3);
   o.skip_above = 0.01f;
   o.skip_nudge = 0.0025f;
@@ -143,9 +145,8 @@ TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
 // with its material) wherever f is below the least cap; built on any number of threads, the
 // same index. The caps drop what can only matter far from the surface: shorter tapes.
 TEST(Prune, CappedCellTapesAreExactNearTheSurfaceAndBelowElsewhere) {
-  Scene s = test::must_load(sphere_scene(300, 64, 36));
-  Tape tape = compile(s);
-  const Bounds region = Bounds::box(vec3(-1.3f), vec3(1.3f));
+  const Tape tape = spheres_tape();
+  const Bounds region = spheres_region();
   SpatialOptions capped = SpatialOptions::for_dim(3);
   capped.cap_per_side = 0.25f;
   capped.cap_floor = 0.01f;
