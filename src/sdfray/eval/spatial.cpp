@@ -94,6 +94,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     build_grid(b, outer_, *outer, options.top, options.outer_block, bounded, 0.25, &region);
   }
   build_grid(b, inner_, region, options.top, options.block, bounded, 1.0, nullptr);
+  inner_box_ = region;
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();

@@ -112,21 +112,19 @@ class SpatialField {
     uint32_t e = lookup(inner_, p.x, p.y, p.z, f);
     if (e == kOutside && has_outer_) e = lookup(outer_, p.x, p.y, p.z, f), g = &outer_, inv = inverse_in(outer_, d);
     if (e == kOutside) e = 0u;
-    if (!(e & kEmpty)) {
-      *tape = leaves_[e & kLeafMask].tape;
-      return -1.f;
-    }
-    *tape = 0;  // (not evaluated)
-    // The cell's box in the grid's finest cells: its depth gives its size, p's cell its corner.
-    const int shift = g->depth_max - static_cast<int>((e >> kDepthShift) & kDepthBits);
-    const float span = static_cast<float>(1u << shift);
-    float t = std::numeric_limits<float>::infinity();
-    for (int a = 0; a < dim_; ++a) {
-      const float lo = static_cast<float>((static_cast<uint32_t>(f[a]) >> shift) << shift);
-      t = std::min(t, ((inv[a] < 0.f ? lo : lo + span) - f[a]) * inv[a]);
-    }
-    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * span * g->cell_min);
+    return at_entry(*g, e, f, inv, tape);
   }
+  // probe() for a point in the inner grid's region: true, with the exit (or -1) in *exit and
+  // the tape in *tape; false (nothing set) for a point outside it.
+  bool probe_inner(vec3 p, vec3 inv, uint32_t* tape, float* exit) const {
+    float f[3];
+    const uint32_t e = lookup(inner_, p.x, p.y, p.z, f);
+    if (e == kOutside) return false;
+    *exit = at_entry(inner_, e, f, inv, tape);
+    return true;
+  }
+  // The inner grid's region (the box its finest cells cover).
+  Bounds inner_region() const { return inner_box_; }
   bool has_empty_cells() const { return stats_.empty > 0; }
   // A lower bound of the field at p: its cell's interval (-inf outside the region, or where
   // the field may be NaN).
@@ -173,6 +171,24 @@ class SpatialField {
     int block = 0;
     std::vector<uint32_t> top, blocks;  // leaf entries, or (in top) block entries
   };
+  // probe()'s answer from p's entry e in grid g (f: p in g's finest cells).
+  float at_entry(const Grid& g, uint32_t e, const float* f, vec3 inv, uint32_t* tape) const {
+    if (!(e & kEmpty)) {
+      *tape = leaves_[e & kLeafMask].tape;
+      return -1.f;
+    }
+    *tape = 0;  // (not evaluated)
+    // The cell's box in the grid's finest cells: its depth gives its size, p's cell its corner.
+    const int shift = g.depth_max - static_cast<int>((e >> kDepthShift) & kDepthBits);
+    const float span = static_cast<float>(1u << shift);
+    float t = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < dim_; ++a) {
+      const float lo = static_cast<float>((static_cast<uint32_t>(f[a]) >> shift) << shift);
+      t = std::min(t, ((inv[a] < 0.f ? lo : lo + span) - f[a]) * inv[a]);
+    }
+    return std::max(t, 0.f) + std::min(skip_nudge_, 1e-3f * span * g.cell_min);
+  }
+
   static constexpr uint32_t kOutside = 0xffffffffu;
 
   // The entry of p's cell, or kOutside; f: p in the grid's finest cells (when not outside).
@@ -218,6 +234,7 @@ class SpatialField {
   int dim_;
   float skip_nudge_;
   Grid inner_, outer_;
+  Bounds inner_box_;
   bool has_outer_ = false;
   std::vector<Leaf> leaves_;  // leaves_[0]: outside the region
   std::vector<Tape> tapes_;

@@ -424,6 +424,11 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // thousand cells, the bound on the rounds).
   int eval_lane[L];
   uint32_t eval_id[L];  // the tapes their cells gave, from the lookup that found them not empty
+  // A point the inner grid serves is in the box when the grid lies in it (as it does when
+  // the grid was cut to the box): no box test for it.
+  const Bounds grid = sp->inner_region();
+  const bool grid_in_box = cull && cull->lo.x <= grid.lo.x && cull->lo.y <= grid.lo.y && cull->lo.z <= grid.lo.z &&
+                           grid.hi.x <= cull->hi.x && grid.hi.y <= cull->hi.y && grid.hi.z <= cull->hi.z;
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && count > 0; ++round) {
     int ne = 0, kept = 0;
@@ -431,7 +436,10 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       int i = live[k];
       vec3 p = o[i] + d[i] * t[i];
       float exit = -1.f;
-      if (cull) {
+      uint32_t id = 0;
+      if (grid_in_box && sp->probe_inner(p, inv[i], &id, &exit)) {
+        // (served by the inner grid: exit and id set)
+      } else if (cull) {
         const float enter = box_entry(*cull, p, d[i]);
         if (enter == std::numeric_limits<float>::infinity()) {
           // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
@@ -443,9 +451,10 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
           continue;
         }
         if (enter >= 0.f) exit = enter + box_nudge;  // crossed like an empty cell
+        else exit = sp->probe(p, d[i], inv[i], &id);
+      } else {
+        exit = sp->probe(p, d[i], inv[i], &id);
       }
-      uint32_t id = 0;
-      if (exit < 0.f) exit = sp->probe(p, d[i], inv[i], &id);
       if (exit >= 0.f) {
         MarchResult& r = out[i];
         t[i] += exit;
