@@ -1167,9 +1167,11 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
   const auto& code = tape_->code;
   const size_t len = code.size();
   if (len == 0) return;
-  ceil_.assign(len * L, -kInf);
-  live_.assign(len * L, 0);
-  live_bits_.assign(len, 0);
+  // Every entry is at rest (ceiling -inf, not live) between calls: grown at rest, and each
+  // put back at rest when the pass reaches it (it is read there and never again), so no
+  // clearing of len * 8 entries before each pass.
+  if (ceil_.size() < len * L) ceil_.resize(len * L, -kInf), live_.resize(len * L, 0);
+  live_bits_.resize(len);
   const v8f inf = splat(kInf), ninf = splat(-kInf);
   store(&ceil_[(len - 1) * L], inf);
   if (caps)
@@ -1188,11 +1190,13 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
   };
   for (size_t i = len; i-- > 0;) {
     const v8i live = load(lv + i * L);
-    const unsigned bits = lane_bits(live);
-    if (!bits) continue;
-    live_bits_[i] = static_cast<uint8_t>(bits);  // final: every user of i comes after it
-    const Instr& in = code[i];
     const v8f C = load(cl + i * L);
+    store(lv + i * L, v8i{});  // back at rest
+    store(cl + i * L, ninf);
+    const unsigned bits = lane_bits(live);
+    live_bits_[i] = static_cast<uint8_t>(bits);  // final: every user of i comes after it
+    if (!bits) continue;
+    const Instr& in = code[i];
     // A needed node whose value never matters (ceiling -inf) has nothing more to decide.
     const v8i decide = live & (C != ninf);
     // The common case: no choice to make, every argument needed below any ceiling.
