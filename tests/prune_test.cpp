@@ -4,6 +4,7 @@
 // within a fraction of a level with the same hits (a union of a few hundred spheres).
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -138,6 +139,58 @@ TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
   }
   EXPECT_GT(crossed, 2000);
   EXPECT_GT(beyond, crossed * 9 / 10);
+}
+
+// The batch probe the packet marcher uses (probe_inner_many) is probe_inner lane for lane:
+// the same exit floats, the same tape, and kNotServed exactly for the points outside the inner
+// grid (drawn past the region's faces, on them, and with directions along the axes).
+TEST(Prune, BatchProbeIsTheSingleProbe) {
+  const Tape tape = spheres_tape();
+  const Bounds region = spheres_region();
+  SpatialOptions o = SpatialOptions::for_dim(3);
+  o.skip_above = 0.01f;
+  o.skip_nudge = 0.0025f;
+  SpatialField field(tape, region, 3, o);
+  ASSERT_GT(field.stats().empty, 100u);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.4f, 1.4f);
+  constexpr int n = 200;  // not a multiple of the probe's chunks
+  int empty = 0, cells = 0, outside = 0;
+  for (int round = 0; round < 100; ++round) {
+    float x[n], y[n], z[n], ix[n], iy[n], iz[n], exit[n];
+    uint32_t cell[n];
+    vec3 d[n];
+    for (int k = 0; k < n; ++k) {
+      x[k] = u(rng), y[k] = u(rng), z[k] = u(rng);
+      if (k % 17 == 0) x[k] = region.hi.x;  // on the far face: outside the finest cells
+      if (k % 19 == 0) y[k] = region.lo.y;  // on the near face: inside
+      d[k] = normalize(vec3{u(rng), u(rng), u(rng)});
+      if (k % 7 == 0) d[k] = vec3{0.f, k % 2 ? 1.f : -1.f, 0.f};
+      const vec3 inv = field.inverse(d[k]);
+      ix[k] = inv.x, iy[k] = inv.y, iz[k] = inv.z;
+    }
+    field.probe_inner_many(n, x, y, z, ix, iy, iz, exit, cell);
+    for (int k = 0; k < n; ++k) {
+      uint32_t t1 = 12345;
+      float e1 = 12345.f;
+      const bool served = field.probe_inner(vec3{x[k], y[k], z[k]}, field.inverse(d[k]), &t1, &e1);
+      if (!served) {
+        ASSERT_EQ(exit[k], SpatialField::kNotServed) << k;
+        ++outside;
+        continue;
+      }
+      ASSERT_EQ(std::bit_cast<uint32_t>(exit[k]), std::bit_cast<uint32_t>(e1)) << k << ": " << exit[k] << " vs " << e1;
+      if (e1 < 0.f) {
+        ASSERT_EQ(field.cell_tape(cell[k]), t1) << k;
+        ++cells;
+      } else {
+        ++empty;
+      }
+    }
+  }
+  EXPECT_GT(empty, 2000);
+  EXPECT_GT(cells, 2000);
+  EXPECT_GT(outside, 1000);
 }
 
 // Capped cells (SpatialOptions::cap_per_side): each cell's tape computes min(f, cap) for its

@@ -1,5 +1,6 @@
 #include "sdfray/eval/spatial.hpp"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <chrono>
@@ -539,6 +540,75 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   };
   fill_top(fill_top, 0, 0, 0, 0, 0);
   b.cells += cells.size();
+}
+
+void SpatialField::probe_inner_many(int n, const float* x, const float* y, const float* z, const float* ix,
+                                    const float* iy, const float* iz, float* exit, uint32_t* cell) const {
+  if (dim_ != 3) {
+    for (int k = 0; k < n; ++k) {
+      float f[3];
+      cell[k] = lookup(inner_, x[k], y[k], z[k], f);
+      uint32_t tape;
+      exit[k] = cell[k] == kOutside ? kNotServed : at_entry(inner_, cell[k], f, vec3{ix[k], iy[k], iz[k]}, &tape);
+    }
+    return;
+  }
+  const Grid& g = inner_;
+  const float lox = g.lo.x, loy = g.lo.y, loz = g.lo.z, sx = g.scale.x, sy = g.scale.y, sz = g.scale.z;
+  const float fine = g.fine_f, nudge = skip_nudge_, cell_side = g.cell_min;
+  const int32_t top_n = static_cast<int32_t>(g.top_n), block = g.block, depth_max = g.depth_max;
+  const uint32_t* top = g.top.data();
+  const uint32_t* blocks = g.blocks.data();
+  constexpr int C = 64;
+  alignas(64) float fx[C], fy[C], fz[C];
+  alignas(64) int32_t at[C];
+  for (int k0 = 0; k0 < n; k0 += C) {
+    const int m = std::min(C, n - k0);
+    // p in the finest cells, and its top cell (-1 outside the grid): lookup()'s arithmetic.
+    for (int k = 0; k < m; ++k) {
+      const float ax = (x[k0 + k] - lox) * sx, ay = (y[k0 + k] - loy) * sy, az = (z[k0 + k] - loz) * sz;
+      const bool in = (ax >= 0.f) & (ay >= 0.f) & (az >= 0.f) & (ax < fine) & (ay < fine) & (az < fine);
+      const float cx = in ? ax : 0.f, cy = in ? ay : 0.f, cz = in ? az : 0.f;
+      fx[k] = cx, fy[k] = cy, fz[k] = cz;
+      const int32_t tx = static_cast<int32_t>(cx) >> block, ty = static_cast<int32_t>(cy) >> block,
+                    tz = static_cast<int32_t>(cz) >> block;
+      at[k] = in ? (tz * top_n + ty) * top_n + tx : -1;
+    }
+    // The entries: one load, two for a refined top cell.
+    uint32_t* ent = cell + k0;
+    for (int k = 0; k < m; ++k) {
+      uint32_t e = kOutside;
+      if (at[k] >= 0) {
+        e = top[at[k]];
+        if (e & kBlockFlag) {
+          const uint32_t levels = (e >> kBlockLevelShift) & 7u, drop = static_cast<uint32_t>(block) - levels;
+          const uint32_t mask = (1u << levels) - 1;
+          const uint32_t bx = (static_cast<uint32_t>(fx[k]) >> drop) & mask,
+                         by = (static_cast<uint32_t>(fy[k]) >> drop) & mask,
+                         bz = (static_cast<uint32_t>(fz[k]) >> drop) & mask;
+          e = blocks[size_t(e & kBlockOffset) + (((size_t(bz) << levels) + by) << levels) + bx];
+        }
+      }
+      ent[k] = e;
+    }
+    // at_entry()'s exits, for every lane (kept for the empty cells).
+    for (int k = 0; k < m; ++k) {
+      const uint32_t e = ent[k];
+      const bool outside = e == kOutside, empty = (e & kEmpty) != 0;
+      const int32_t shift = outside ? 0 : depth_max - static_cast<int32_t>((e >> kDepthShift) & kDepthBits);
+      const float span = static_cast<float>(1 << shift);
+      float t = std::numeric_limits<float>::infinity();
+      const float f3[3] = {fx[k], fy[k], fz[k]}, v3[3] = {ix[k0 + k], iy[k0 + k], iz[k0 + k]};
+      for (int a = 0; a < 3; ++a) {
+        const float lo = static_cast<float>((static_cast<int32_t>(f3[a]) >> shift) << shift);
+        const float v = ((v3[a] < 0.f ? lo : lo + span) - f3[a]) * v3[a];
+        t = v < t ? v : t;  // (std::min(t, v): a NaN v leaves t)
+      }
+      const float pad = 1e-3f * span * cell_side;
+      const float out = (t < 0.f ? 0.f : t) + (pad < nudge ? pad : nudge);
+      exit[k0 + k] = outside ? kNotServed : empty ? out : -1.f;
+    }
+  }
 }
 
 Bounds marching_region(const std::vector<vec3>& points) {

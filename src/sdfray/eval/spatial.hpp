@@ -123,6 +123,15 @@ class SpatialField {
     *exit = at_entry(inner_, e, f, inv, tape);
     return true;
   }
+  // probe_inner for n points at once, in arrays (the packet marcher's rays): exit[k] as
+  // probe_inner gives it, or kNotServed for a point outside the inner grid's region, and in
+  // cell[k] the point's grid entry (cell_tape gives the tape to evaluate, for the points
+  // that are not crossed). (ix, iy, iz): the rays' inverse() parts. The arithmetic is
+  // probe_inner's, in loops the compiler vectorises: the same floats.
+  static constexpr float kNotServed = -2.f;
+  void probe_inner_many(int n, const float* x, const float* y, const float* z, const float* ix, const float* iy,
+                        const float* iz, float* exit, uint32_t* cell) const;
+  uint32_t cell_tape(uint32_t cell) const { return leaves_[(cell & kEmpty) ? 0u : (cell & kLeafMask)].tape; }
   // The inner grid's region (the box its finest cells cover).
   Bounds inner_region() const { return inner_box_; }
   bool has_empty_cells() const { return stats_.empty > 0; }

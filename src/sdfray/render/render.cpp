@@ -152,12 +152,13 @@ class PacketField {
   }
   const SpatialField* spatial() const { return spatial_; }
   uint64_t tape_instructions = 0;  // instructions run, summed over lane groups (for --stats)
-  uint64_t groups = 0;
+  uint64_t groups = 0, lanes = 0;
 
  private:
   static constexpr int L = BatchEvaluator::kLanes;
   void one(uint32_t id, const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     ++groups;
+    lanes += static_cast<uint64_t>(n);
     if (id == 0) {
       tape_instructions += full_tape_size();
       if (m) full_.eval_material(x, y, z, n, out, m);
@@ -386,7 +387,15 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
 }
 
 // march_packet: march_dense, or, where a spatial index has empty cells, rays that cross
-// them in one step each; rays that stop leave the packet at once.
+// them in one step each.
+//
+// The rays' state is in arrays by slot, as in march_dense. Each round, one pass the compiler
+// vectorises finds every ray's point, the index's batch probe (SpatialField::probe_inner_many)
+// gives its cell, and a second pass moves the rays in empty cells to the cells' exits. Only
+// the rays left over go one by one: those to evaluate (packed for the evaluator), those that
+// ended, and those the inner grid does not serve (outside it, or before the shape's box).
+// Rays that end keep their slots, no longer counted, until leaving frees a whole block of 16
+// slots; then the packet is packed again.
 void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const float* tmax,
                   const RenderSettings& s, MarchResult* out, float* penumbra = nullptr) {
   // With a spatial index, cells known to hold no surface (nor any point within epsilon of
@@ -404,127 +413,163 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
                                         std::fabs(cull->hi.x), std::fabs(cull->hi.y), std::fabs(cull->hi.z)}))
            : 0.f;
   constexpr int L = BatchEvaluator::kLanes;
-  alignas(64) float x[L], y[L], z[L], f[L], t[L], omega[L], last_f[L], last_step[L];
-  int live[L], evals[L], counted[L];  // evaluations, and those against max_steps
-  vec3 inv[L];                        // the directions as SpatialField::probe takes them
-  int count = n;
+  // By slot: the ray (id), its origin, direction, the direction's inverse as the index takes
+  // it, max distance, distance so far, and the over-relaxation's state.
+  alignas(64) float ox[L], oy[L], oz[L], dx[L], dy[L], dz[L], vx[L], vy[L], vz[L], tm[L], t[L], omega[L], lf[L], ls[L];
+  alignas(64) float x[L], y[L], z[L], exit[L];
+  alignas(64) uint32_t cell[L];
+  alignas(64) uint8_t done[L], todo[L + 8] = {};
+  int id[L], evals[L], counted[L];  // evaluations, and those against max_steps
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
-  for (int i = 0; i < n; ++i) {
-    live[i] = i;
-    t[i] = 0.f;
-    omega[i] = omega0;
-    last_f[i] = 0.f;
-    last_step[i] = 0.f;
-    evals[i] = 0;
-    counted[i] = 0;
-    inv[i] = sp->inverse(d[i]);
-    out[i] = MarchResult{};
+  for (int k = 0; k < n; ++k) {
+    id[k] = k;
+    ox[k] = o[k].x, oy[k] = o[k].y, oz[k] = o[k].z;
+    dx[k] = d[k].x, dy[k] = d[k].y, dz[k] = d[k].z;
+    const vec3 inv = sp->inverse(d[k]);
+    vx[k] = inv.x, vy[k] = inv.y, vz[k] = inv.z;
+    tm[k] = tmax[k], t[k] = 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f;
+    evals[k] = counted[k] = 0;
+    done[k] = 0;
+    out[k] = MarchResult{};
   }
-  // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
-  // thousand cells, the bound on the rounds).
-  int eval_lane[L];
-  uint32_t eval_id[L];  // the tapes their cells gave, from the lookup that found them not empty
   // A point the inner grid serves is in the box when the grid lies in it (as it does when
-  // the grid was cut to the box): no box test for it.
+  // the grid was cut to the box): the batch probe first, the box test only for the points it
+  // does not serve. Otherwise (a grid wider than the box) the box test comes first, for every
+  // point.
   const Bounds grid = sp->inner_region();
   const bool grid_in_box = cull && cull->lo.x <= grid.lo.x && cull->lo.y <= grid.lo.y && cull->lo.z <= grid.lo.z &&
                            grid.hi.x <= cull->hi.x && grid.hi.y <= cull->hi.y && grid.hi.z <= cull->hi.z;
+  const bool batch_probe = grid_in_box || !cull;
+  // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
+  // thousand cells, the bound on the rounds).
+  alignas(64) float px[L], py[L], pz[L], f[L];
+  int eval_slot[L];
+  uint32_t eval_id[L];
+  auto end = [&](int k, Termination why) {
+    MarchResult& r = out[id[k]];
+    r.t = tm[k];
+    r.reason = why;
+    if (evals[k] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
+    done[k] = 1;
+  };
+  int count = n, alive = n;
   const int rounds = s.max_steps + 4096;
-  for (int round = 0; round < rounds && count > 0; ++round) {
-    int ne = 0, kept = 0;
+  for (int round = 0; round < rounds && alive > 0; ++round) {
     for (int k = 0; k < count; ++k) {
-      int i = live[k];
-      vec3 p = o[i] + d[i] * t[i];
-      float exit = -1.f;
-      uint32_t id = 0;
-      if (grid_in_box && sp->probe_inner(p, inv[i], &id, &exit)) {
-        // (served by the inner grid: exit and id set)
-      } else if (cull) {
-        const float enter = box_entry(*cull, p, d[i]);
-        if (enter == std::numeric_limits<float>::infinity()) {
-          // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
-          // evaluated out here, where no cell serves the point).
-          MarchResult& r = out[i];
-          r.t = tmax[i];
-          r.reason = Termination::MaxDistance;
-          if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();
-          continue;
-        }
-        if (enter >= 0.f) exit = enter + box_nudge;  // crossed like an empty cell
-        else exit = sp->probe(p, d[i], inv[i], &id);
-      } else {
-        exit = sp->probe(p, d[i], inv[i], &id);
-      }
-      if (exit >= 0.f) {
-        MarchResult& r = out[i];
-        t[i] += exit;
-        last_f[i] = 0.f;
-        last_step[i] = 0.f;
-        omega[i] = omega0;
-        if (t[i] >= tmax[i]) {
-          r.t = tmax[i];
-          r.reason = Termination::MaxDistance;
-          if (evals[i] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
-          continue;
-        }
-        live[kept++] = i;
-        continue;
-      }
-      eval_lane[ne] = i;
-      eval_id[ne] = id;
-      x[ne] = p.x;
-      y[ne] = p.y;
-      z[ne] = p.z;
-      ++ne;
+      x[k] = ox[k] + dx[k] * t[k];
+      y[k] = oy[k] + dy[k] * t[k];
+      z[k] = oz[k] + dz[k] * t[k];
     }
-    be.eval_ids(x, y, z, eval_id, ne, f);
-    for (int k = 0; k < ne; ++k) {
-      int i = eval_lane[k];
-      MarchResult& r = out[i];
-      r.steps = ++evals[i];
+    if (batch_probe) {
+      sp->probe_inner_many(count, x, y, z, vx, vy, vz, exit, cell);
+    } else {
+      for (int k = 0; k < count; ++k) exit[k] = SpatialField::kNotServed;
+    }
+    // The rays in empty cells cross them; what is left to do one by one is marked in todo.
+    for (int k = 0; k < count; ++k) {
+      const bool cross = exit[k] >= 0.f;
+      const float tn = t[k] + exit[k];
+      t[k] = cross ? tn : t[k];
+      lf[k] = cross ? 0.f : lf[k];
+      ls[k] = cross ? 0.f : ls[k];
+      omega[k] = cross ? omega0 : omega[k];
+      todo[k] = static_cast<uint8_t>(done[k] ^ 1u) & static_cast<uint8_t>(!cross | (tn >= tm[k]));
+    }
+    for (int k = count; k < ((count + 7) & ~7); ++k) todo[k] = 0;
+    int ne = 0;
+    for (int k0 = 0; k0 < count; k0 += 8) {
+      uint64_t w;
+      std::memcpy(&w, todo + k0, 8);
+      while (w) {
+        const int k = k0 + (std::countr_zero(w) >> 3);
+        w &= w - 1;  // each byte is 0 or 1: this clears the lowest one
+        float ek = exit[k];
+        uint32_t tk = 0;
+        if (ek == SpatialField::kNotServed) {
+          const vec3 p{x[k], y[k], z[k]}, dir{dx[k], dy[k], dz[k]}, inv{vx[k], vy[k], vz[k]};
+          if (cull) {
+            const float enter = box_entry(*cull, p, dir);
+            if (enter == std::numeric_limits<float>::infinity()) {
+              // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
+              // evaluated out here, where no cell serves the point).
+              end(k, Termination::MaxDistance);
+              continue;
+            }
+            if (enter >= 0.f) ek = enter + box_nudge;  // crossed like an empty cell
+            else ek = sp->probe(p, dir, inv, &tk);
+          } else {
+            ek = sp->probe(p, dir, inv, &tk);
+          }
+          if (ek >= 0.f) {
+            t[k] += ek;
+            lf[k] = ls[k] = 0.f;
+            omega[k] = omega0;
+            if (t[k] >= tm[k]) end(k, Termination::MaxDistance);
+            continue;
+          }
+        } else if (ek >= 0.f) {  // crossed past max distance
+          end(k, Termination::MaxDistance);
+          continue;
+        } else {
+          tk = sp->cell_tape(cell[k]);
+        }
+        eval_slot[ne] = k;
+        eval_id[ne] = tk;
+        px[ne] = x[k], py[ne] = y[k], pz[ne] = z[k];
+        ++ne;
+      }
+    }
+    be.eval_ids(px, py, pz, eval_id, ne, f);
+    for (int j = 0; j < ne; ++j) {
+      const int k = eval_slot[j];
+      MarchResult& r = out[id[k]];
+      r.steps = ++evals[k];
+      r.f = f[j];
       // A value at its cell's cap is a lower bound, a step shorter than the field's: it does
       // not spend the ray's budget of evaluations (the rounds still bound the loop).
-      if (!(f[k] == sp->tape_cap(eval_id[k]))) ++counted[i];
-      // A ray kept for another round, unless its evaluations are spent.
-      auto keep = [&] {
-        if (counted[i] < s.max_steps) {
-          live[kept++] = i;
-        } else {
-          r.t = tmax[i];
-          r.reason = Termination::MaxSteps;
-        }
-      };
-      r.f = f[k];
-      if (omega[i] > 1.f && std::fabs(f[k]) + std::fabs(last_f[i]) < last_step[i]) {
+      if (!(f[j] == sp->tape_cap(eval_id[j]))) ++counted[k];
+      if (omega[k] > 1.f && std::fabs(f[j]) + std::fabs(lf[k]) < ls[k]) {
         // The over-relaxed step overshot: back to the last point, plain steps from there.
-        t[i] -= last_step[i];
-        last_step[i] = last_f[i] * s.relaxation;
-        t[i] += last_step[i];
-        omega[i] = 1.f;
-        keep();
-        continue;
-      }
-      if (is_hit(f[k], s)) {
-        r.t = t[i];
+        t[k] -= ls[k];
+        ls[k] = lf[k] * s.relaxation;
+        t[k] += ls[k];
+        omega[k] = 1.f;
+      } else if (is_hit(f[j], s)) {
+        r.t = t[k];
         r.reason = Termination::Hit;
+        done[k] = 1;
         continue;
+      } else {
+        lf[k] = f[j];
+        ls[k] = f[j] * s.relaxation * omega[k];
+        t[k] += ls[k];
+        if (t[k] >= tm[k]) {
+          end(k, Termination::MaxDistance);
+          continue;
+        }
       }
-      last_f[i] = f[k];
-      last_step[i] = f[k] * s.relaxation * omega[i];
-      t[i] += last_step[i];
-      if (t[i] >= tmax[i]) {
-        r.t = tmax[i];
-        r.reason = Termination::MaxDistance;
-        continue;
-      }
-      keep();
+      if (counted[k] >= s.max_steps) end(k, Termination::MaxSteps);
+    }
+    alive = 0;
+    for (int k = 0; k < count; ++k) alive += done[k] ^ 1;
+    if (alive == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
+    int kept = 0;
+    for (int k = 0; k < count; ++k) {
+      if (done[k]) continue;
+      id[kept] = id[k], done[kept] = 0;
+      ox[kept] = ox[k], oy[kept] = oy[k], oz[kept] = oz[k], dx[kept] = dx[k], dy[kept] = dy[k], dz[kept] = dz[k];
+      vx[kept] = vx[k], vy[kept] = vy[k], vz[kept] = vz[k];
+      tm[kept] = tm[k], t[kept] = t[k], omega[kept] = omega[k], lf[kept] = lf[k], ls[kept] = ls[k];
+      evals[kept] = evals[k], counted[kept] = counted[k];
+      ++kept;
     }
     count = kept;
   }
-  for (int k = 0; k < count; ++k) {
-    out[live[k]].t = tmax[live[k]];
-    out[live[k]].reason = Termination::MaxSteps;
-  }
+  for (int k = 0; k < count; ++k)
+    if (!done[k]) {
+      out[id[k]].t = tm[k];
+      out[id[k]].reason = Termination::MaxSteps;
+    }
 }
 
 }  // namespace
@@ -1037,6 +1082,10 @@ struct Worker {
           }
     flush();
     const float inv = 1.f / static_cast<float>(side * side);
+    // Runs of one colour (the background) are encoded once: the gamma's pow is a tenth of a
+    // frame where most pixels miss.
+    vec3 last{-1.f, -1.f, -1.f};
+    uint8_t last_px[3] = {};
     for (int y = y0; y < y1; ++y)
       for (int x = x0; x < x1; ++x) {
         vec3 c = sum[(y - y0) * kTile + (x - x0)] * inv;
@@ -1044,10 +1093,14 @@ struct Worker {
           float* dst = &out->color[(static_cast<size_t>(y) * s.width + x) * 3];
           dst[0] = c.x, dst[1] = c.y, dst[2] = c.z;
         }
+        if (!(c.x == last.x && c.y == last.y && c.z == last.z)) {
+          last = c;
+          last_px[0] = encode_channel(c.x, s.gamma);
+          last_px[1] = encode_channel(c.y, s.gamma);
+          last_px[2] = encode_channel(c.z, s.gamma);
+        }
         uint8_t* px = &img.rgb[(static_cast<size_t>(y) * s.width + x) * 3];
-        px[0] = encode_channel(c.x, s.gamma);
-        px[1] = encode_channel(c.y, s.gamma);
-        px[2] = encode_channel(c.z, s.gamma);
+        px[0] = last_px[0], px[1] = last_px[1], px[2] = last_px[2];
       }
   }
 };
@@ -1135,6 +1188,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.primary_steps = ss.pixels;
     st.tape_instructions = ss.instructions;
     st.tape_groups = ss.groups;
+    st.tape_lanes = ss.pixels;
     st.pruned = true;
     st.prune.screen_tiles = true;
     st.prune.cells = ss.tiles;
@@ -1306,6 +1360,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     st.ended_inside += w->stats.ended_inside;
     st.tape_instructions += w->batch.tape_instructions;
     st.tape_groups += w->batch.groups;
+    st.tape_lanes += w->batch.lanes;
   }
   if (spatial) {
     st.pruned = true;

@@ -69,10 +69,11 @@ struct RenderStats {
   double seconds = 0;
   int threads = 1;
   // Pruning: whether a spatial index of pruned tapes was used, what it held, and the mean
-  // tape length per evaluation (instructions run per group of lanes sharing a tape).
+  // tape length per evaluation (instructions run per group of lanes sharing a tape), and the
+  // lanes those groups held.
   bool pruned = false;
   SpatialStats prune;
-  uint64_t tape_instructions = 0, tape_groups = 0;
+  uint64_t tape_instructions = 0, tape_groups = 0, tape_lanes = 0;
   // The compiled evaluator: whether the whole tape ran as machine code, the time compiling it
   // took (within `seconds`), and why not when it was asked for and is missing.
   bool jit = false;
