@@ -225,6 +225,12 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
     }
     BatchEvaluator batch(t);
     batch.eval(x, y, z, n, out);
+    // The runner of a pruned field's tapes: over all n lanes (blocks of 16), and five at a
+    // time (its path for groups of at most eight points, in blocks of 8).
+    TapeRunner runner;
+    float run_out[BatchEvaluator::kLanes] = {}, small_out[BatchEvaluator::kLanes] = {};
+    runner.eval(t, x, y, z, n, run_out);
+    for (int s = 0; s < n; s += 5) runner.eval(t, x + s, y + s, z + s, std::min(5, n - s), small_out + s);
     float jit_out[BatchEvaluator::kLanes] = {};
     if (!kernel) kernel = JitKernel::compile(t);
     EXPECT_EQ(kernel != nullptr, jit_built());
@@ -243,6 +249,8 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       if (info.arity >= 3 || has_offsets(op)) where += ", " + show(z[i]);
       where += ") = " + show(ref);
       EXPECT_TRUE(same(ref, out[i])) << "batch: " << show(out[i]) << " at " << where;
+      EXPECT_TRUE(same(ref, run_out[i])) << "tape runner: " << show(run_out[i]) << " at " << where;
+      EXPECT_TRUE(same(ref, small_out[i])) << "tape runner, 5 lanes: " << show(small_out[i]) << " at " << where;
       if (kernel) EXPECT_TRUE(same(ref, jit_out[i])) << "compiled: " << show(jit_out[i]) << " at " << where;
       const float dv = grad.eval({x[i], y[i], z[i]}).v;
       EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;

@@ -54,19 +54,21 @@ inline float pick(bool m, float x, float y) {
 // Each instantiation has one caller, into which GCC inlines it: a second caller of
 // run_blocks<false> (an entry without the copies into padded buffers) got it compiled out of
 // line, and the interpreter ran 2.5 times slower.
-// `L`: the stride of the slots (kLanes, or TapeRunner::kWide).
-template <bool FillConsts, int L>
+// `L`: the stride of the slots (kLanes, or TapeRunner::kWide). `B`: the lanes of a block,
+// kBlock, or 8 for the few points of a small group (one AVX register; most of a pruned field's
+// groups hold four points or fewer).
+template <bool FillConsts, int L, int B = kBlock>
 void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count, float* base, const float* x,
                 const float* y, const float* z, int blocks) {
-  const int n = blocks * kBlock;
+  const int n = blocks * B;
   for (size_t pi = 0; pi < count; ++pi) {
     const uint32_t idx = prog[pi];
     const Instr& in = code[idx];
     float* __restrict o = base + size_t(idx) * L;
     if (in.op == Op::Dist3) {  // (its argument fields are offsets, not slots)
       const float ox = offset_of(in, 0), oy = offset_of(in, 1), oz = offset_of(in, 2), r = in.imm;
-      for (int blk = 0; blk < n; blk += kBlock)
-        for (int i = blk; i < blk + kBlock; ++i) {
+      for (int blk = 0; blk < n; blk += B)
+        for (int i = blk; i < blk + B; ++i) {
           const float dx = x[i] + ox, dy = y[i] + oy, dz = z[i] + oz;
           o[i] = std::sqrt(std::fma(dx, dx, std::fma(dy, dy, dz * dz))) + r;
         }
@@ -76,8 +78,8 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
     const float* __restrict b = base + size_t(in.b) * L;
     const float* __restrict c = base + size_t(in.c) * L;
 #define SDFRAY_LANES(expr)                        \
-  for (int blk = 0; blk < n; blk += kBlock)       \
-    for (int i = blk; i < blk + kBlock; ++i) o[i] = (expr);
+  for (int blk = 0; blk < n; blk += B)            \
+    for (int i = blk; i < blk + B; ++i) o[i] = (expr);
     switch (in.op) {
       case Op::Const:
         if constexpr (FillConsts) {
@@ -142,11 +144,12 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
   }
 }
 
-// Copies the n points into padded buffers: lanes n.. up to the next block hold lane 0.
+// Copies the n points into padded buffers: lanes n.. up to the next block of B hold lane 0.
+template <int B = kBlock>
 int pad_inputs(const float* x, const float* y, const float* z, int n, float* px, float* py, float* pz) {
-  const int blocks = (n + kBlock - 1) / kBlock;
+  const int blocks = (n + B - 1) / B;
   for (int i = 0; i < n; ++i) px[i] = x[i], py[i] = y[i], pz[i] = z[i];
-  for (int i = n; i < blocks * kBlock; ++i) px[i] = x[0], py[i] = y[0], pz[i] = z[0];
+  for (int i = n; i < blocks * B; ++i) px[i] = x[0], py[i] = y[0], pz[i] = z[0];
   return blocks;
 }
 
@@ -176,7 +179,8 @@ template <int L>
 void TapeRunner::run(const Tape& tape, const float* x, const float* y, const float* z, int n, float* out) {
   if (n <= 0) return;
   alignas(64) float px[L], py[L], pz[L];
-  const int blocks = pad_inputs(x, y, z, n, px, py, pz);
+  const bool small = n <= 8;
+  const int blocks = small ? pad_inputs<8>(x, y, z, n, px, py, pz) : pad_inputs(x, y, z, n, px, py, pz);
   const size_t need = tape.code.size() * L;
   if (capacity_ < need) {
     slots_.reset(static_cast<float*>(std::aligned_alloc(64, need * sizeof(float))));
@@ -188,7 +192,8 @@ void TapeRunner::run(const Tape& tape, const float* x, const float* y, const flo
     for (size_t i = old; i < identity_.size(); ++i) identity_[i] = static_cast<uint32_t>(i);
   }
   float* base = slots_.get();
-  run_blocks<true, L>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
+  if (small) run_blocks<true, L, 8>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
+  else run_blocks<true, L>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape.code.size() - 1) * L;
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }

@@ -1319,6 +1319,11 @@ void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
   Instr* dst[L];
   for (int k = 0; k < L; ++k) dst[k] = emit_.data() + size_t(k) * len;
   int32_t* alias = reinterpret_cast<int32_t*>(alias_.data());
+  // The wanted lanes, the same for every instruction: a loop over them has a trip count the
+  // branch predictor learns at once (the lanes that are not wanted are not written).
+  int wl[L], nw = 0;
+  for (int k = 0; k < n_; ++k)
+    if ((wanted >> k) & 1u) wl[nw++] = k;
   v8i count{};
   for (uint32_t i = 0; i < len; ++i) {
     const unsigned bits = live_bits_[i];
@@ -1341,15 +1346,21 @@ void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
     const v8i emit = lanes & ~decided;
     unsigned e = lane_bits(emit);
     if (!e) continue;
-    // Every lane's slot is written, branch-free (a lane that does not emit leaves its count
-    // where it was, so its next instruction overwrites this one); lanes taken one by one
-    // through their bits mispredicted and stalled on the spilled vectors.
-    if (has_offsets(in.op))
-      for (int k = 0; k < L; ++k) dst[k][count[k]] = in;
-    else
-      for (int k = 0; k < L; ++k)
-        dst[k][count[k]] = Instr{in.op, static_cast<uint32_t>(aa[k]), static_cast<uint32_t>(ab[k]),
-                                 static_cast<uint32_t>(ac[k]), in.imm};
+    // Every wanted lane's slot is written, without a test (a lane that does not emit leaves
+    // its count where it was, so its next instruction overwrites this one); lanes taken one
+    // by one through the bits of `emit`, which change from instruction to instruction,
+    // mispredicted and stalled on the spilled vectors.
+    if (has_offsets(in.op)) {
+      for (int j = 0; j < nw; ++j) dst[wl[j]][count[wl[j]]] = in;
+    } else {
+      alignas(32) int32_t a8[L], b8[L], c8[L], n8[L];
+      store(a8, aa), store(b8, ab), store(c8, ac), store(n8, count);
+      for (int j = 0; j < nw; ++j) {
+        const int k = wl[j];
+        dst[k][n8[k]] = Instr{in.op, static_cast<uint32_t>(a8[k]), static_cast<uint32_t>(b8[k]),
+                              static_cast<uint32_t>(c8[k]), in.imm};
+      }
+    }
     count = count - emit;  // each emitting lane's mask is -1
   }
   alignas(32) int32_t n_out[L];
