@@ -519,5 +519,50 @@ TEST(BatchMaterial, AgreesWithThePointEvaluator) {
   EXPECT_GT(tagged[3], 5);
 }
 
+// Values alone (values_only): the tape without its material tags computes the same floats
+// with fewer instructions, and the batch evaluator's value runs (which use it) interleaved with
+// its material runs (which do not) give the same values.
+TEST(BatchMaterial, TaglessTapesComputeTheSameValues) {
+  Scene s = test::must_load(R"(
+    material a { color: [1, 0, 0] }
+    material b { color: [0, 1, 0] }
+    scene = smooth_union(sphere(0.5).material(a), box([0.4, 0.4, 0.4]).translate([0.6, 0.2, 0]).material(b), 0.3)
+          | sphere(0.3).translate([-1, 0, 0]).material(b);)");
+  const Tape tape = compile(s);
+  const Tape values = values_only(tape);
+  ASSERT_GT(tape.count(Op::Material), 0u);
+  EXPECT_EQ(values.count(Op::Material), 0u);
+  EXPECT_EQ(values.size(), tape.size() - tape.count(Op::Material));
+  PointEvaluator pe(tape), pv(values);
+  BatchEvaluator be(tape);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  constexpr int L = BatchEvaluator::kLanes;
+  for (int round = 0; round < 20; ++round) {
+    alignas(64) float x[L], y[L], z[L], f[L], g[L];
+    MaterialSample m[L];
+    const int n = 1 + (round * 37) % L;
+    for (int i = 0; i < n; ++i) x[i] = u(rng), y[i] = u(rng), z[i] = u(rng);
+    be.eval(x, y, z, n, f);
+    be.eval_material(x, y, z, n, g, m);
+    for (int i = 0; i < n; ++i) {
+      const float ref = pe.eval(vec3{x[i], y[i], z[i]});
+      ASSERT_EQ(std::bit_cast<uint32_t>(pv.eval(vec3{x[i], y[i], z[i]})), std::bit_cast<uint32_t>(ref));
+      ASSERT_EQ(std::bit_cast<uint32_t>(f[i]), std::bit_cast<uint32_t>(ref));
+      ASSERT_EQ(std::bit_cast<uint32_t>(g[i]), std::bit_cast<uint32_t>(ref));
+    }
+  }
+  // A tag as the result: its argument becomes the last instruction. A tape whose result would
+  // not come last is kept as it is.
+  Tape tagged_last;
+  tagged_last.code = {Instr{Op::VarX}, Instr{Op::Material, 0, 0, 0, 2.f}};
+  const Tape v1 = values_only(tagged_last);
+  ASSERT_EQ(v1.size(), 1u);
+  EXPECT_EQ(v1.code[0].op, Op::VarX);
+  Tape unused;
+  unused.code = {Instr{Op::VarX}, Instr{Op::VarY}, Instr{Op::Material, 0, 0, 0, 2.f}};
+  EXPECT_TRUE(values_only(unused).same_as(unused));
+}
+
 }  // namespace
 }  // namespace sdfray

@@ -30,6 +30,22 @@ BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
     }
   }
   material_program(tape, &material_program_, &material_slot_);
+  // Values alone run the tape without its material tags, on slots of their own (with its
+  // constants filled once as well).
+  Tape values = values_only(tape);
+  if (values.code.size() < tape.code.size()) {
+    values_ = std::move(values);
+    const size_t m = values_.code.size() * kLanes;
+    value_slots_.reset(static_cast<float*>(std::aligned_alloc(64, ((m * sizeof(float) + 63) / 64) * 64)));
+    for (size_t i = 0; i < values_.code.size(); ++i) {
+      if (values_.code[i].op == Op::Const) {
+        float* o = value_slots_.get() + i * kLanes;
+        for (int l = 0; l < kLanes; ++l) o[l] = values_.code[i].imm;
+      } else {
+        value_program_.push_back(static_cast<uint32_t>(i));
+      }
+    }
+  }
 }
 
 namespace {
@@ -169,10 +185,19 @@ void BatchEvaluator::run(const float* __restrict x, const float* __restrict y, c
     for (int i = 0; i < n; ++i) out[i] = r[i];
     return;
   }
-  float* base = slots_.get();
-  run_blocks<false, kLanes>(tape_->code.data(), program_.data(), program_.size(), base, px, py, pz, blocks);
-  const float* r = base + size_t(tape_->code.size() - 1) * kLanes;
+  const bool tagless = !keep_slots && value_slots_;
+  const Tape& t = tagless ? values_ : *tape_;
+  const std::vector<uint32_t>& prog = tagless ? value_program_ : program_;
+  float* base = tagless ? value_slots_.get() : slots_.get();
+  run_blocks<false, kLanes>(t.code.data(), prog.data(), prog.size(), base, px, py, pz, blocks);
+  const float* r = base + size_t(t.code.size() - 1) * kLanes;
   for (int i = 0; i < n; ++i) out[i] = r[i];
+}
+
+void BatchEvaluator::eval_blocks(const float* x, const float* y, const float* z, int blocks, float* out) {
+  if (blocks <= 0) return;
+  if (kernel_) return kernel_->run(x, y, z, out, blocks);
+  run(x, y, z, blocks * kBlock, out, false);
 }
 
 template <int L>

@@ -22,6 +22,10 @@ class BatchEvaluator {
   explicit BatchEvaluator(const Tape& tape);
   // f(x[i], y[i], z[i]) for i < n (n <= kLanes) into out[i].
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, false); }
+  // The same for 16 * blocks lanes (at most kLanes) read in place, as eval() reads its padded
+  // copies: for callers whose arrays already hold the padding (lanes past their count copies
+  // of lane 0), and out room for every lane.
+  void eval_blocks(const float* x, const float* y, const float* z, int blocks, float* out);
   // The same, with the material at each point in mats[i]: equal to
   // PointEvaluator::eval_material's. Only the instructions a material can reach are followed
   // (the tags and the choices above them), so this costs little more than eval.
@@ -43,6 +47,11 @@ class BatchEvaluator {
   std::vector<uint32_t> material_program_;  // instructions whose material can be set
   std::vector<int32_t> material_slot_;      // per instruction: its row in mats_, or -1 (none)
   std::vector<MaterialSample> mats_;        // material rows x kLanes
+  // The tape without its material tags (values_only), its slots and program: for eval()
+  // when the tape has tags (value_slots_ null otherwise).
+  Tape values_;
+  std::unique_ptr<float[], Free> value_slots_;
+  std::vector<uint32_t> value_program_;
 };
 
 // Runs any tape over up to kLanes points, with one workspace that grows to the longest tape

@@ -110,6 +110,11 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
       const Instr& last = code.back();
       if (last.op == Op::Min && code[last.b].op == Op::Const) caps_[t] = code[last.b].imm;
     }
+  // Marching reads values alone: the tapes without their material tags, when they have any.
+  if (full.count(Op::Material) > 0) {
+    value_tapes_.reserve(tapes_.size());
+    for (const Tape& t : tapes_) value_tapes_.push_back(values_only(t));
+  }
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 

@@ -139,6 +139,8 @@ class SpatialField {
   // the field may be NaN).
   float lower_bound(float x, float y, float z) const { return leaves_[entry(x, y, z) & kLeafMask].lower; }
   const Tape& tape(uint32_t id) const { return tapes_[id]; }
+  // The same tape without its material tags (values_only), for evaluating values alone.
+  const Tape& value_tape(uint32_t id) const { return value_tapes_.empty() ? tapes_[id] : value_tapes_[id]; }
   // The cap a tape ends in (SpatialOptions::cap_per_side), or infinity: a value equal to it
   // is a lower bound, not the field.
   float tape_cap(uint32_t id) const { return caps_[id]; }
@@ -247,6 +249,7 @@ class SpatialField {
   bool has_outer_ = false;
   std::vector<Leaf> leaves_;  // leaves_[0]: outside the region
   std::vector<Tape> tapes_;
+  std::vector<Tape> value_tapes_;  // tapes_ without material tags (empty when the whole tape has none)
   std::vector<float> caps_;  // per tape: its cap, or infinity
   SpatialStats stats_;
 };

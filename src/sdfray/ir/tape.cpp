@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <bit>
+#include <vector>
 
 namespace sdfray {
 
@@ -34,6 +35,25 @@ bool Tape::same_as(const Tape& other) const {
       return false;
   }
   return true;
+}
+
+Tape values_only(const Tape& tape) {
+  if (tape.code.empty() || tape.count(Op::Material) == 0) return tape;
+  Tape out;
+  out.dim = tape.dim;
+  out.code.reserve(tape.code.size());
+  std::vector<uint32_t> at(tape.code.size());  // each instruction's value in `out`
+  for (size_t i = 0; i < tape.code.size(); ++i) {
+    const Instr& in = tape.code[i];
+    if (in.op == Op::Material) {
+      at[i] = at[in.a];
+      continue;
+    }
+    at[i] = static_cast<uint32_t>(out.code.size());
+    out.code.push_back(renumbered(in, [&](uint32_t a) { return at[a]; }));
+  }
+  if (at.back() + 1 != out.code.size()) return tape;
+  return out;
 }
 
 size_t Tape::count(Op op) const {

@@ -53,4 +53,10 @@ struct Tape {
   bool same_as(const Tape& other) const;
 };
 
+// The tape without its material tags, for evaluators that compute the value alone: a tag
+// passes its argument's value through, so each user of one reads the argument instead (the
+// same floats, with fewer instructions to run). Without tags, or when the result would not
+// come last (a tape with instructions the result does not use), the tape as it is.
+Tape values_only(const Tape& tape);
+
 }  // namespace sdfray

@@ -143,6 +143,12 @@ class PacketField {
   const Bounds* cull() const { return cull_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
+  // eval() for arrays whose lanes past n, up to the next multiple of 16, hold copies of lane 0
+  // (and out room for them): without an index, the whole tape reads them in place.
+  void eval_padded(const float* x, const float* y, const float* z, int n, float* out) {
+    if (spatial_ || n <= 0) return run(x, y, z, n, out, nullptr);
+    full_.eval_blocks(x, y, z, (n + 15) / 16, out);
+  }
   // The same with each lane's tape id already looked up (SpatialField::probe).
   void eval_ids(const float* x, const float* y, const float* z, const uint32_t* ids, int n, float* out) {
     if (n > 0) grouped(x, y, z, ids, n, out, nullptr);
@@ -165,7 +171,7 @@ class PacketField {
       else full_.eval(x, y, z, n, out);
       return;
     }
-    const Tape& t = spatial_->tape(id);
+    const Tape& t = m ? spatial_->tape(id) : spatial_->value_tape(id);
     tape_instructions += t.code.size();
     if (m) runner_.eval_material(t, x, y, z, n, out, m);
     else runner_.eval(t, x, y, z, n, out);
@@ -296,7 +302,8 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       y[k] = std::fma(dy[k], t[k], oy[k]);
       z[k] = std::fma(dz[k], t[k], oz[k]);
     }
-    be.eval(x, y, z, count, f);
+    for (int k = count; k < ((count + 15) & ~15); ++k) x[k] = x[0], y[k] = y[0], z[k] = z[0];
+    be.eval_padded(x, y, z, count, f);
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
     // Every load unconditional and the tests combined bitwise, so that the loop has no
     // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
