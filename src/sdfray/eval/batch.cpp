@@ -64,9 +64,9 @@ inline float pick(bool m, float x, float y) {
 
 // Runs instructions `prog[0..count)` of `code` over `blocks` blocks of 16 lanes, each
 // instruction's lanes in `base + index * kLanes`. The lanes past the caller's count hold copies
-// of lane 0, so every loop has a fixed trip count and no remainder. `FillConsts`: constants
-// are in the program and are broadcast (a tape seen for the first time); otherwise they were
-// filled once.
+// of lane 0, so every loop has a fixed trip count and no remainder. `FillConsts`: a tape seen
+// for the first time, run whole (prog is unused: the instructions are 0 .. count - 1), its
+// constants broadcast as they come; otherwise the program skips the constants, filled once.
 // Each instantiation has one caller, into which GCC inlines it: a second caller of
 // run_blocks<false> (an entry without the copies into padded buffers) got it compiled out of
 // line, and the interpreter ran 2.5 times slower.
@@ -78,7 +78,7 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
                 const float* y, const float* z, int blocks) {
   const int n = blocks * B;
   for (size_t pi = 0; pi < count; ++pi) {
-    const uint32_t idx = prog[pi];
+    const uint32_t idx = FillConsts ? static_cast<uint32_t>(pi) : prog[pi];
     const Instr& in = code[idx];
     float* __restrict o = base + size_t(idx) * L;
     if (in.op == Op::Dist3) {  // (its argument fields are offsets, not slots)
@@ -211,14 +211,9 @@ void TapeRunner::run(const Tape& tape, const float* x, const float* y, const flo
     slots_.reset(static_cast<float*>(std::aligned_alloc(64, need * sizeof(float))));
     capacity_ = need;
   }
-  if (identity_.size() < tape.code.size()) {
-    const size_t old = identity_.size();
-    identity_.resize(tape.code.size());
-    for (size_t i = old; i < identity_.size(); ++i) identity_[i] = static_cast<uint32_t>(i);
-  }
   float* base = slots_.get();
-  if (small) run_blocks<true, L, 8>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
-  else run_blocks<true, L>(tape.code.data(), identity_.data(), tape.code.size(), base, px, py, pz, blocks);
+  if (small) run_blocks<true, L, 8>(tape.code.data(), nullptr, tape.code.size(), base, px, py, pz, blocks);
+  else run_blocks<true, L>(tape.code.data(), nullptr, tape.code.size(), base, px, py, pz, blocks);
   const float* r = base + size_t(tape.code.size() - 1) * L;
   for (int i = 0; i < n; ++i) out[i] = r[i];
 }

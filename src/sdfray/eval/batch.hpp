@@ -75,7 +75,6 @@ class TapeRunner {
   };
   std::unique_ptr<float[], Free> slots_;
   size_t capacity_ = 0;
-  std::vector<uint32_t> identity_;  // 0, 1, 2, ...: every instruction, in order
   std::vector<uint32_t> prog_;
   std::vector<int32_t> slot_;
   std::vector<MaterialSample> mats_;

@@ -194,9 +194,9 @@ class PacketField {
   // gathers the lanes (scanning the lanes once per group had cost 7 % of a render).
   void grouped(const float* x, const float* y, const float* z, const uint32_t* ids, int n, float* out,
                MaterialSample* m) {
-    bool same = true;
-    for (int i = 1; i < n; ++i) same = same && ids[i] == ids[0];
-    if (same) return one(ids[0], x, y, z, n, out, m);
+    uint32_t differ = 0;  // (bits or'ed, not a test per lane: the loop vectorises)
+    for (int i = 1; i < n; ++i) differ |= ids[i] ^ ids[0];
+    if (differ == 0) return one(ids[0], x, y, z, n, out, m);
     constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
     static_assert(kTable >= 2 * L && L < 65535);  // group numbers fit 16 bits, 0xffff is "free"
     uint16_t slot_of[kTable];
