@@ -197,22 +197,31 @@ class PacketField {
     uint32_t differ = 0;  // (bits or'ed, not a test per lane: the loop vectorises)
     for (int i = 1; i < n; ++i) differ |= ids[i] ^ ids[0];
     if (differ == 0) return one(ids[0], x, y, z, n, out, m);
-    constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
-    static_assert(kTable >= 2 * L && L < 65535);  // group numbers fit 16 bits, 0xffff is "free"
-    uint16_t slot_of[kTable];
-    std::memset(slot_of, 0xff, sizeof slot_of);
+    // The table's entries are valid in the call that stamped them (no clearing per call), and
+    // a lane with its neighbour's id (as lanes in one cell are) takes its group unhashed.
+    if (++epoch_ == 0) {
+      std::fill(std::begin(stamp_), std::end(stamp_), 0u);
+      epoch_ = 1;
+    }
     uint32_t gid[L];
     uint16_t group[L];
-    int count[L + 1] = {}, ng = 0;
+    int count[L + 1], ng = 0;
+    count[0] = 0;
     for (int i = 0; i < n; ++i) {
       const uint32_t id = ids[i];
-      uint32_t h = (id * 2654435761u) >> (32 - std::countr_zero(static_cast<unsigned>(kTable)));
-      while (slot_of[h] != 0xffff && gid[slot_of[h]] != id) h = (h + 1) & (kTable - 1);
-      if (slot_of[h] == 0xffff) {
-        slot_of[h] = static_cast<uint16_t>(ng);
-        gid[ng++] = id;
+      if (i > 0 && id == ids[i - 1]) {
+        group[i] = group[i - 1];
+      } else {
+        uint32_t h = (id * 2654435761u) >> (32 - std::countr_zero(static_cast<unsigned>(kTable)));
+        while (stamp_[h] == epoch_ && gid[slot_of_[h]] != id) h = (h + 1) & (kTable - 1);
+        if (stamp_[h] != epoch_) {
+          stamp_[h] = epoch_;
+          slot_of_[h] = static_cast<uint16_t>(ng);
+          count[ng + 1] = 0;
+          gid[ng++] = id;
+        }
+        group[i] = slot_of_[h];
       }
-      group[i] = slot_of[h];
       ++count[group[i] + 1];
     }
     for (int g = 0; g < ng; ++g) count[g + 1] += count[g];  // count[g]: group g's first place
@@ -220,7 +229,7 @@ class PacketField {
     for (int g = 0; g < ng; ++g) place[g] = count[g];
     for (int i = 0; i < n; ++i) lane[place[group[i]]++] = i;
     alignas(64) float gx[L], gy[L], gz[L], gf[L];
-    MaterialSample gm[L];
+    MaterialSample* gm = group_materials_;
     for (int g = 0; g < ng; ++g) {
       const int first = count[g], size = count[g + 1] - first;
       for (int k = 0; k < size; ++k) {
@@ -235,9 +244,16 @@ class PacketField {
     }
   }
 
+  static constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
+  static_assert(L < 65535);              // group numbers fit 16 bits
   BatchEvaluator full_;
   const SpatialField* spatial_;
   const Bounds* cull_ = nullptr;
+  // grouped()'s workspace: an open-addressed table from tape id to group, valid where its
+  // stamp is the call's epoch, and a group's materials.
+  uint32_t stamp_[kTable] = {}, epoch_ = 0;
+  uint16_t slot_of_[kTable];
+  MaterialSample group_materials_[L];
   TapeRunner runner_;
 };
 
