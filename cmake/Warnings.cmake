@@ -7,6 +7,12 @@ target_compile_options(sdfray_warnings INTERFACE -Wall -Wextra -Wshadow=local -W
 # computed for every lane and blended, without AVX-512's masks); results are unchanged (IEEE
 # semantics are kept: no -ffast-math, no reassociation).
 target_compile_options(sdfray_warnings INTERFACE -fno-math-errno -fno-trapping-math)
+# No contraction of a * b + c into one fused multiply-add where the source does not ask for
+# one (std::fma): GCC's default for C++ fuses where its inlining happens to put the two
+# together, so an unrelated change elsewhere could move a ray's origin by a bit and change
+# the image's bytes. The evaluators write their fused operations out (the same floats in the
+# interpreter, the point evaluator and the compiled code).
+target_compile_options(sdfray_warnings INTERFACE -ffp-contract=off)
 
 if(SDFRAY_NATIVE)
   include(CheckCXXCompilerFlag)
