@@ -166,7 +166,8 @@ class PacketField {
     ++groups;
     lanes += static_cast<uint64_t>(n);
     if (id == 0) {
-      tape_instructions += full_tape_size();
+      // (Counted as run: values alone without the tags, as for the cells' tapes below.)
+      tape_instructions += m ? spatial_->tape(0).code.size() : spatial_->value_tape(0).code.size();
       if (m) full_.eval_material(x, y, z, n, out, m);
       else full_.eval(x, y, z, n, out);
       return;
@@ -176,7 +177,6 @@ class PacketField {
     if (m) runner_.eval_material(t, x, y, z, n, out, m);
     else runner_.eval(t, x, y, z, n, out);
   }
-  size_t full_tape_size() const { return spatial_ ? spatial_->tape(0).code.size() : 0; }
 
   void run(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     if (n <= 0) return;
