@@ -110,10 +110,20 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
       const Instr& last = code.back();
       if (last.op == Op::Min && code[last.b].op == Op::Const) caps_[t] = code[last.b].imm;
     }
-  // Marching reads values alone: the tapes without their material tags, when they have any.
+  // Marching reads values alone: the tapes without their material tags, when they have any
+  // (on the threads: one after the other, molecule.json's 16,222 took 11 ms).
   if (full.count(Op::Material) > 0) {
-    value_tapes_.reserve(tapes_.size());
-    for (const Tape& t : tapes_) value_tapes_.push_back(values_only(t));
+    value_tapes_.resize(tapes_.size());
+    const size_t count = tapes_.size();
+    const int nthreads = std::max(1, std::min<int>(options.threads, static_cast<int>(count / 256) + 1));
+    auto strip = [&](int part) {
+      for (size_t t = count * part / nthreads; t < count * (part + 1) / nthreads; ++t)
+        value_tapes_[t] = values_only(tapes_[t]);
+    };
+    std::vector<std::thread> pool;
+    for (int k = 1; k < nthreads; ++k) pool.emplace_back(strip, k);
+    strip(0);
+    for (std::thread& th : pool) th.join();
   }
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

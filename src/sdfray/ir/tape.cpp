@@ -41,8 +41,9 @@ Tape values_only(const Tape& tape) {
   if (tape.code.empty() || tape.count(Op::Material) == 0) return tape;
   Tape out;
   out.dim = tape.dim;
-  out.code.reserve(tape.code.size());
-  std::vector<uint32_t> at(tape.code.size());  // each instruction's value in `out`
+  out.code.reserve(tape.code.size() - tape.count(Op::Material));
+  thread_local std::vector<uint32_t> at;  // each instruction's value in `out`
+  at.resize(tape.code.size());
   for (size_t i = 0; i < tape.code.size(); ++i) {
     const Instr& in = tape.code[i];
     if (in.op == Op::Material) {
