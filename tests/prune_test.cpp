@@ -105,15 +105,21 @@ TEST(Prune, CellTapesComputeTheWholeTapesFloats) {
   }
 }
 
+// The spheres' index with empty cells marked (skip_above 0.01), as a marcher builds it.
+SpatialOptions empty_cell_options() {
+  SpatialOptions o = SpatialOptions::for_dim(3);
+  o.skip_above = 0.01f;
+  o.skip_nudge = 0.0025f;
+  return o;
+}
+
 // Crossing an empty cell (its box from the grid entry's depth, no leaf read): the exit is
 // ahead, and nowhere between the point and it does the whole tape's field come down to the
 // threshold; the landing point is past the cell (a further crossing from there, or a tape).
 TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
   const Tape tape = spheres_tape();
   const Bounds region = spheres_region();
-  SpatialOptions o = SpatialOptions::for_dim(3);
-  o.skip_above = 0.01f;
-  o.skip_nudge = 0.0025f;
+  const SpatialOptions o = empty_cell_options();
   SpatialField field(tape, region, 3, o);
   ASSERT_GT(field.stats().empty, 100u);
   PointEvaluator whole(tape);
@@ -147,9 +153,7 @@ TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
 TEST(Prune, BatchProbeIsTheSingleProbe) {
   const Tape tape = spheres_tape();
   const Bounds region = spheres_region();
-  SpatialOptions o = SpatialOptions::for_dim(3);
-  o.skip_above = 0.01f;
-  o.skip_nudge = 0.0025f;
+  const SpatialOptions o = empty_cell_options();
   SpatialField field(tape, region, 3, o);
   ASSERT_GT(field.stats().empty, 100u);
   std::mt19937 rng(5);

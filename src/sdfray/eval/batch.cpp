@@ -17,34 +17,32 @@ void material_program(const Tape& tape, std::vector<uint32_t>* prog, std::vector
 
 void BatchEvaluator::Free::operator()(float* p) const { std::free(p); }
 
-BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
-  const size_t n = tape.code.size() * kLanes;
-  slots_.reset(static_cast<float*>(std::aligned_alloc(64, ((n * sizeof(float) + 63) / 64) * 64)));
-  // Constants are the same in every call: fill their lanes once.
+namespace {
+// Slots for the tape's instructions over `lanes` lanes, 64-byte aligned, with the constants'
+// lanes filled (they are the same in every call), and in *program the other instructions.
+void* constant_slots(const Tape& tape, int lanes, std::vector<uint32_t>* program) {
+  const size_t n = tape.code.size() * static_cast<size_t>(lanes);
+  float* slots = static_cast<float*>(std::aligned_alloc(64, ((n * sizeof(float) + 63) / 64) * 64));
   for (size_t i = 0; i < tape.code.size(); ++i) {
     if (tape.code[i].op == Op::Const) {
-      float* o = slots_.get() + i * kLanes;
-      for (int l = 0; l < kLanes; ++l) o[l] = tape.code[i].imm;
+      float* o = slots + i * static_cast<size_t>(lanes);
+      for (int l = 0; l < lanes; ++l) o[l] = tape.code[i].imm;
     } else {
-      program_.push_back(static_cast<uint32_t>(i));
+      program->push_back(static_cast<uint32_t>(i));
     }
   }
+  return slots;
+}
+}  // namespace
+
+BatchEvaluator::BatchEvaluator(const Tape& tape) : tape_(&tape) {
+  slots_.reset(static_cast<float*>(constant_slots(tape, kLanes, &program_)));
   material_program(tape, &material_program_, &material_slot_);
-  // Values alone run the tape without its material tags, on slots of their own (with its
-  // constants filled once as well).
+  // Values alone run the tape without its material tags, on slots of their own.
   Tape values = values_only(tape);
   if (values.code.size() < tape.code.size()) {
     values_ = std::move(values);
-    const size_t m = values_.code.size() * kLanes;
-    value_slots_.reset(static_cast<float*>(std::aligned_alloc(64, ((m * sizeof(float) + 63) / 64) * 64)));
-    for (size_t i = 0; i < values_.code.size(); ++i) {
-      if (values_.code[i].op == Op::Const) {
-        float* o = value_slots_.get() + i * kLanes;
-        for (int l = 0; l < kLanes; ++l) o[l] = values_.code[i].imm;
-      } else {
-        value_program_.push_back(static_cast<uint32_t>(i));
-      }
-    }
+    value_slots_.reset(static_cast<float*>(constant_slots(values_, kLanes, &value_program_)));
   }
 }
 
