@@ -63,7 +63,7 @@ TEST_P(Golden, MatchesReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Gallery, Golden, ::testing::ValuesIn(gallery_scenes()),
-                         [](const auto& info) { return info.param.stem().string(); });
+                         [](const auto& scene) { return scene.param.stem().string(); });
 
 }  // namespace
 }  // namespace sdfray

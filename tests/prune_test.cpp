@@ -291,7 +291,9 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
       ++reason_changed;
       continue;
     }
-    if (whole.aov.reason[i] == 0.f) ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
+    if (whole.aov.reason[i] == 0.f) {
+      ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
+    }
   }
   EXPECT_LE(reason_changed, 3);
   EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture

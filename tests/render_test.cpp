@@ -432,11 +432,12 @@ TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
   EXPECT_NE(off.out.find("compiled  no: interpreted (--no-jit)"), std::string::npos) << off.out;
   auto small = test::run(base);
   EXPECT_EQ(small.status, 0) << small.out;
-  if (jit_built())
+  if (jit_built()) {
     EXPECT_NE(small.out.find("compiled  no: interpreted (the render is too small to pay for compiling; --jit "
                              "compiles)"),
               std::string::npos)
         << small.out;
+  }
 }
 
 TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
