@@ -251,7 +251,9 @@ void check_points(Op op, const std::vector<std::array<float, 3>>& args, int* com
       EXPECT_TRUE(same(ref, out[i])) << "batch: " << show(out[i]) << " at " << where;
       EXPECT_TRUE(same(ref, run_out[i])) << "tape runner: " << show(run_out[i]) << " at " << where;
       EXPECT_TRUE(same(ref, small_out[i])) << "tape runner, 5 lanes: " << show(small_out[i]) << " at " << where;
-      if (kernel) EXPECT_TRUE(same(ref, jit_out[i])) << "compiled: " << show(jit_out[i]) << " at " << where;
+      if (kernel) {
+        EXPECT_TRUE(same(ref, jit_out[i])) << "compiled: " << show(jit_out[i]) << " at " << where;
+      }
       const float dv = grad.eval({x[i], y[i], z[i]}).v;
       EXPECT_TRUE(same(ref, dv)) << "gradient: " << show(dv) << " at " << where;
       const Interval r = iv.eval(interval_of(x[i]), interval_of(y[i]), interval_of(z[i]));
@@ -868,6 +870,105 @@ TEST(Conformance, IntervalBatchIsTheEvaluatorPerBox) {
     expected += L;
   }
   EXPECT_EQ(lanes, expected);
+}
+
+// IntervalBatch::specialise_signs: on random scenes of unions, intersections, differences,
+// smooth unions and selects, over boxes at the surface and their octants, each lane's tape
+// is below 0 exactly where the whole tape is, and NaN exactly where it is, at points inside
+// the box and on its faces; and it keeps less than specialise_all does.
+TEST(Conformance, SignTapesKeepTheSign) {
+  std::mt19937 rng(seed(41));
+  constexpr int L = IntervalBatch::kLanes;
+  size_t exact_total = 0, sign_total = 0, points = 0, inside = 0, nans = 0;
+  for (int scene = 0; scene < 400; ++scene) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    Sym f = gen.tree(6);
+    if (scene % 5 == 0) f = max(f, sqrt(gen.x() - gen.u(-1.f, 1.f)));  // NaN on a half-space
+    if (f.is_const()) continue;
+    const Tape t = b.finish(f.id, 3);
+    PointEvaluator whole(t);
+    // A point near the surface (the first sample, of a few, closest to it), and a box about
+    // it and its eight octants.
+    vec3 c{0.f, 0.f, 0.f};
+    float best = kInf;
+    for (int k = 0; k < 16; ++k) {
+      const vec3 p{gen.u(-2.5f, 2.5f), gen.u(-2.5f, 2.5f), gen.u(-2.5f, 2.5f)};
+      const float v = std::fabs(whole.eval(p));
+      if (v < best) best = v, c = p;
+    }
+    const float half = gen.u(0.02f, 1.f);
+    Interval x[L], y[L], z[L], out[L];
+    for (int k = 0; k < L; ++k) {
+      const bool whole_box = scene % 2 == 0 && k == 0;
+      Interval box[3];
+      for (int a = 0; a < 3; ++a) {
+        const float lo = whole_box ? c[a] - half : c[a] - half + (((k >> a) & 1) ? half : 0.f);
+        box[a] = {lo, whole_box ? c[a] + half : lo + half, false};
+      }
+      x[k] = box[0], y[k] = box[1], z[k] = box[2];
+    }
+    IntervalBatch batch(t);
+    Tape exact[L], signs[L];
+    Tape* outs[L];
+    for (int k = 0; k < L; ++k) outs[k] = &exact[k];
+    batch.eval(x, y, z, L, out);
+    batch.specialise_all(outs);
+    for (int k = 0; k < L; ++k) outs[k] = &signs[k];
+    batch.specialise_signs(outs);
+    for (int k = 0; k < L; ++k) {
+      exact_total += exact[k].size();
+      sign_total += signs[k].size();
+      PointEvaluator part(signs[k]);
+      for (int j = 0; j < 48; ++j) {
+        const vec3 p{sample(x[k], rng), sample(y[k], rng), sample(z[k], rng)};
+        const float va = whole.eval(p), vb = part.eval(p);
+        ++points;
+        inside += va < 0.f;
+        nans += va != va;
+        ASSERT_EQ(va < 0.f, vb < 0.f) << show(va) << " vs " << show(vb) << " at " << p.x << " " << p.y << " "
+                                      << p.z << "\n" << t.to_text() << "\nkept:\n" << signs[k].to_text();
+        ASSERT_EQ(va != va, vb != vb) << show(va) << " vs " << show(vb) << "\n" << t.to_text();
+      }
+    }
+  }
+  std::fprintf(stderr, "sign tapes: %zu instructions against %zu; %zu points, %zu inside, %zu NaN\n", sign_total,
+               exact_total, points, inside, nans);
+  // Both signs and NaN were met, and the sign tapes are shorter (about half the exact ones:
+  // 0.47 to 0.55 over seven seeds).
+  EXPECT_GT(inside, points / 20);
+  EXPECT_GT(points - inside - nans, points / 20);
+  EXPECT_GT(nans, 100u);
+  EXPECT_LT(sign_total * 3, exact_total * 2);
+}
+
+// The sign tapes where a side is exactly 0 on the box's face: -0 is not below 0, so a side
+// that reaches 0 decides nothing by being at or below 0 (one ulp off, these fail).
+TEST(Conformance, SignTapesAtZero) {
+  for (int form = 0; form < 2; ++form) {
+    TapeBuilder b;
+    Sym x(&b, b.var(0)), y(&b, b.var(1));
+    // Over x, y in [0, 1] the sides of the inner min or max overlap (neither is taken on
+    // intervals alone), and the one that is 0 at x = 0 must stay: there the whole is -0.
+    const Sym f = form == 0 ? -min(y - 0.5f, abs(x)) : min(max(y - 0.5f, -abs(x)), y + 5.f);
+    const Tape t = b.finish(f.id, 2);
+    IntervalBatch batch(t);
+    Interval xs[1] = {{0.f, 1.f, false}}, ys[1] = {{0.f, 1.f, false}}, zs[1] = {{0.f, 0.f, false}}, out[1];
+    batch.eval(xs, ys, zs, 1, out);
+    Tape g;
+    Tape* outs[1] = {&g};
+    batch.specialise_signs(outs);
+    PointEvaluator whole(t), part(g);
+    int white = 0;
+    for (float px : {0.f, 0.25f, 1.f})
+      for (float py : {0.f, 0.5f, 1.f}) {
+        const float va = whole.eval({px, py, 0.f}), vb = part.eval({px, py, 0.f});
+        white += !(va < 0.f);
+        EXPECT_EQ(va < 0.f, vb < 0.f) << "form " << form << " at " << px << ", " << py << ": " << show(va) << " vs "
+                                      << show(vb) << "\nkept:\n" << g.to_text();
+      }
+    EXPECT_EQ(white, 7) << "form " << form;
+  }
 }
 
 TEST(Conformance, SimplifyKeepsOutputAndMaterial) {

@@ -1162,27 +1162,41 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
 // IntervalEvaluator::drop_irrelevant for the eight lanes at once: the same ceilings and
 // choices, each lane's `live` and `ceiling` a lane of a vector (lanes that do not need an
 // instruction leave it alone, as the scalar pass skips it).
+template <bool kSigns>
 void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
   constexpr int L = kLanes;
   const auto& code = tape_->code;
   const size_t len = code.size();
   if (len == 0) return;
-  // Every entry is at rest (ceiling -inf, not live) between calls: grown at rest, and each
-  // put back at rest when the pass reaches it (it is read there and never again), so no
-  // clearing of len * 8 entries before each pass.
+  // Every entry is at rest (ceiling -inf, floor +inf, not live) between calls: grown at
+  // rest, and each put back at rest when the pass reaches it (it is read there and never
+  // again), so no clearing of len * 8 entries before each pass.
   if (ceil_.size() < len * L) ceil_.resize(len * L, -kInf), live_.resize(len * L, 0);
+  if (kSigns && floor_.size() < len * L) floor_.resize(len * L, kInf);
   live_bits_.resize(len);
   const v8f inf = splat(kInf), ninf = splat(-kInf);
   store(&ceil_[(len - 1) * L], inf);
   if (caps)
     for (int k = 0; k < n_; ++k) ceil_[(len - 1) * L + k] = caps[k];
+  // Signs alone: the output's values below 0 are all alike, and so are those at or above 0.
+  if (kSigns) store(&ceil_[(len - 1) * L], splat(0.f)), store(&floor_[(len - 1) * L], splat(0.f));
   for (int k = 0; k < L; ++k) live_[(len - 1) * L + k] = ((wanted >> k) & 1u) ? -1 : 0;
   float* cl = ceil_.data();
+  float* fl = floor_.data();
   int32_t* lv = live_.data();
   auto raise = [&](uint32_t arg, v8i m, v8f c) {
     float* p = cl + size_t(arg) * L;
     const v8f old = load(p);
     store(p, pick(m, vmax(old, c), old));
+  };
+  // Floors (kSigns): values of instruction i below floor_[i] (strictly) do not change the
+  // output; +inf at rest, -inf where every value matters. Lowered to the least a user sets.
+  auto lower = [&](uint32_t arg, v8i m, v8f f) {
+    if constexpr (kSigns) {
+      float* p = fl + size_t(arg) * L;
+      const v8f old = load(p);
+      store(p, pick(m, vmin(old, f), old));
+    }
   };
   auto mark = [&](uint32_t arg, v8i m) {
     int32_t* p = lv + size_t(arg) * L;
@@ -1191,8 +1205,10 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
   for (size_t i = len; i-- > 0;) {
     const v8i live = load(lv + i * L);
     const v8f C = load(cl + i * L);
+    v8f F = ninf;
     store(lv + i * L, v8i{});  // back at rest
     store(cl + i * L, ninf);
+    if constexpr (kSigns) F = load(fl + i * L), store(fl + i * L, inf);
     const unsigned bits = lane_bits(live);
     live_bits_[i] = static_cast<uint8_t>(bits);  // final: every user of i comes after it
     if (!bits) continue;
@@ -1202,15 +1218,23 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
     // The common case: no choice to make, every argument needed below any ceiling.
     const bool select = in.op == Op::Select;
     const bool choice = select || in.op == Op::Min || in.op == Op::Max || in.op == Op::SmoothMin;
+    if (kSigns && in.op == Op::Neg) {
+      // -x < F where x >= up(-F); -x >= C where x < up(-C) (x <= -C).
+      raise(in.a, decide, vup(-F));
+      lower(in.a, decide, pick(C == inf, ninf, vup(-C)));
+      mark(in.a, live);
+      continue;
+    }
     if (!choice && in.op != Op::Material) {
       const int arity = op_arity(in.op);
-      if (arity >= 1) raise(in.a, decide, inf), mark(in.a, live);
-      if (arity >= 2) raise(in.b, decide, inf), mark(in.b, live);
-      if (arity >= 3) raise(in.c, decide, inf), mark(in.c, live);
+      if (arity >= 1) raise(in.a, decide, inf), lower(in.a, decide, ninf), mark(in.a, live);
+      if (arity >= 2) raise(in.b, decide, inf), lower(in.b, decide, ninf), mark(in.b, live);
+      if (arity >= 3) raise(in.c, decide, inf), lower(in.c, decide, ninf), mark(in.c, live);
       continue;
     }
     if (in.op == Op::Material) {  // the tag passes its ceiling on (it has no choice)
       raise(in.a, decide, C);
+      lower(in.a, decide, F);
       mark(in.a, live);
       continue;
     }
@@ -1223,14 +1247,25 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
         const v8f al = load(lo_.data() + ia), ah = load(hi_.data() + ia), bl = load(lo_.data() + ib),
                   bh = load(hi_.data() + ib);
         const v8i an = load(nan_.data() + ia), bn = load(nan_.data() + ib);
-        const v8i to_first = decide & both & ~bn & (bl >= C);
-        const v8i to_second = decide & both & ~to_first & ~an & (al >= C);
+        v8i to_first = decide & both & ~bn & (bl >= C);
+        v8i to_second = decide & both & ~to_first & ~an & (al >= C);
+        if constexpr (kSigns) {
+          // A side below the floor everywhere (neither side NaN): the node is too, and that
+          // side stands for it.
+          const v8i neither = decide & both & ~to_first & ~to_second & ~an & ~bn;
+          const v8i a_low = neither & (ah < F);
+          to_first |= a_low;
+          to_second |= neither & ~a_low & (bh < F);
+        }
         ch = pick(to_first, v8i{} + int32_t{kFirst}, pick(to_second, v8i{} + int32_t{kSecond}, ch));
         const v8i f = ch == int32_t{kFirst}, sc = ch == int32_t{kSecond}, b = ~(f | sc);
         raise(in.a, decide & f, C);
         raise(in.b, decide & sc, C);
         raise(in.a, decide & b, vmin(C, vup(bh)));
         raise(in.b, decide & b, vmin(C, ah));
+        // min(a, b) < F wherever either side is.
+        lower(in.a, decide & ~sc, F);
+        lower(in.b, decide & ~f, F);
         break;
       }
       case Op::SmoothMin: {
@@ -1245,22 +1280,48 @@ void IntervalBatch::drop_irrelevant(unsigned wanted, const float* caps) {
           });
           ch[k] = c;
         }
+        lower(in.a, decide, ninf), lower(in.b, decide, ninf), lower(in.c, decide, ninf);
         break;
       }
       case Op::Max:
+        if constexpr (kSigns) {
+          // The mirror of min: max(a, b) >= F forces the larger side to F or above, and a
+          // side at or above C everywhere (neither side NaN) makes the node so too.
+          const size_t ia = size_t(in.a) * L, ib = size_t(in.b) * L;
+          const v8f al = load(lo_.data() + ia), ah = load(hi_.data() + ia), bl = load(lo_.data() + ib),
+                    bh = load(hi_.data() + ib);
+          const v8i an = load(nan_.data() + ia), bn = load(nan_.data() + ib);
+          const v8i to_first = decide & both & ~bn & (bh < F);
+          const v8i to_second = decide & both & ~to_first & ~an & (ah < F);
+          const v8i neither = decide & both & ~to_first & ~to_second & ~an & ~bn;
+          const v8i a_high = neither & (al >= C);
+          ch = pick(to_first | a_high, v8i{} + int32_t{kFirst},
+                    pick(to_second | (neither & ~a_high & (bl >= C)), v8i{} + int32_t{kSecond}, ch));
+          const v8i f = ch == int32_t{kFirst}, sc = ch == int32_t{kSecond}, b = ~(f | sc);
+          raise(in.a, decide & ~sc, C);
+          raise(in.b, decide & ~f, C);
+          lower(in.a, decide & f, F);
+          lower(in.b, decide & sc, F);
+          lower(in.a, decide & b, vmax(F, bl));  // a < b.lo: b is taken
+          lower(in.b, decide & b, vmax(F, al));  // b < a.lo: a is taken
+          break;
+        }
         raise(in.a, decide & ~second, C);
         raise(in.b, decide & ~first, C);
         break;
       case Op::Select:
         raise(in.a, decide, inf);
+        lower(in.a, decide, ninf);
         raise(in.b, decide & ~second, C);
         raise(in.c, decide & ~first, C);
+        lower(in.b, decide & ~second, F);
+        lower(in.c, decide & ~first, F);
         break;
       default: {
         const int arity = op_arity(in.op);
-        if (arity >= 1) raise(in.a, decide, inf);
-        if (arity >= 2) raise(in.b, decide, inf);
-        if (arity >= 3) raise(in.c, decide, inf);
+        if (arity >= 1) raise(in.a, decide, inf), lower(in.a, decide, ninf);
+        if (arity >= 2) raise(in.b, decide, inf), lower(in.b, decide, ninf);
+        if (arity >= 3) raise(in.c, decide, inf), lower(in.c, decide, ninf);
         break;
       }
     }
@@ -1293,7 +1354,11 @@ void IntervalBatch::specialise(int k, Tape* out) {
   specialise_all(outs);
 }
 
-void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
+void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) { specialise_lanes(outs, caps, false); }
+
+void IntervalBatch::specialise_signs(Tape* const* outs) { specialise_lanes(outs, nullptr, true); }
+
+void IntervalBatch::specialise_lanes(Tape* const* outs, const float* caps, bool signs) {
   constexpr int L = kLanes;
   const auto& code = tape_->code;
   const size_t len = code.size();
@@ -1305,7 +1370,8 @@ void IntervalBatch::specialise_all(Tape* const* outs, const float* caps) {
       outs[k]->code.clear();
     }
   if (len == 0 || !wanted) return;
-  drop_irrelevant(wanted, caps);
+  if (signs) drop_irrelevant<true>(wanted, nullptr);
+  else drop_irrelevant<false>(wanted, caps);
   // IntervalEvaluator::specialise's forward pass, for the wanted lanes together: a decided
   // choice stands for its chosen argument, every other needed instruction is emitted with its
   // arguments renumbered.

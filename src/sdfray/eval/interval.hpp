@@ -98,6 +98,14 @@ class IntervalBatch {
   // The same for every box k < n of the last eval whose outs[k] is not null, in one backward
   // and one forward pass for them all; caps[k] (when caps is given) as IntervalEvaluator's cap.
   void specialise_all(Tape* const* outs, const float* caps = nullptr);
+  // For a sign picture, where only whether the field is below 0 matters: specialise_all with
+  // floors beside the ceilings. Values below a floor are all alike to the output, as values
+  // at or above a ceiling are; the output's floor and ceiling are both 0, min and max pass
+  // floors as max and min pass ceilings, and neg turns each into the other. So a side of a
+  // max that lies below 0 over the box goes, as a side of a min above 0 does. Each tape g
+  // then has, at every point of its box, g < 0 exactly where the whole tape's f < 0, and g
+  // NaN exactly where f is (its values may differ otherwise; no cap is appended).
+  void specialise_signs(Tape* const* outs);
 
  private:
   const Tape* tape_;
@@ -107,13 +115,15 @@ class IntervalBatch {
   std::vector<int32_t> choices_;  // the same layout
   // The ceilings (IntervalEvaluator::drop_irrelevant) of the lanes in `wanted` (a bit each),
   // in one backward pass; live_bits_[i]: the lanes that need instruction i.
+  template <bool kSigns>
   void drop_irrelevant(unsigned wanted, const float* caps);
+  void specialise_lanes(Tape* const* outs, const float* caps, bool signs);
   Interval lane(uint32_t i, int k) const {
     const size_t j = size_t(i) * kLanes + static_cast<size_t>(k);
     return {lo_[j], hi_[j], nan_[j] != 0};
   }
   std::vector<uint8_t> live_bits_;
-  std::vector<float> ceil_;
+  std::vector<float> ceil_, floor_;
   std::vector<int32_t> live_;     // 0 or -1
   std::vector<uint32_t> alias_;
   std::vector<Instr> emit_;

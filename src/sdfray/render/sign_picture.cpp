@@ -130,7 +130,7 @@ void refine_group(TileWorker& w, const Picture& pic, IntervalBatch& batch, const
       if (undecided(w, pic, r[j], x0s[b + j], y0s[b + j], size)) kids[j] = outs[b + j], any = true;
       else outs[b + j] = nullptr;
     }
-    if (any) batch.specialise_all(kids);
+    if (any) batch.specialise_signs(kids);
   }
 }
 
