@@ -285,6 +285,22 @@ class PacketField {
 // the occluder is estimated from two consecutive distances, and the visibility is the smallest
 // k * (that distance) / (distance along the ray) seen; a hit gives 0.
 //
+// The packing of a marcher's rays after some ended: the ended rays' slots among the first
+// `alive` take the live rays from the end (move(from, to)), so that only as many rays move
+// as ended since the last packing, not every ray behind the first that ended. The order of
+// the slots does not matter: each lane's arithmetic is its own. Returns the new count.
+template <class Move>
+int fill_holes(const uint8_t* done, int count, int alive, Move move) {
+  int j = count;
+  for (int k = 0; k < alive; ++k) {
+    if (!done[k]) continue;
+    do --j;
+    while (done[j]);
+    move(j, k);
+  }
+  return alive;
+}
+
 // march_dense: every live ray is evaluated in every round (no cells to cross), with the rays'
 // state in arrays packed in the order the rays are evaluated, updated by one branch-free loop
 // the compiler vectorises. Rays that end stay in place (their lanes still evaluated, their
@@ -394,16 +410,12 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     }
     alive -= left;
     if (left == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
-    int kept = 0;
-    for (int k = 0; k < count; ++k) {
-      if (done[k]) continue;
-      id[kept] = id[k], done[kept] = 0;
-      ox[kept] = ox[k], oy[kept] = oy[k], oz[kept] = oz[k], dx[kept] = dx[k], dy[kept] = dy[k], dz[kept] = dz[k];
-      tm[kept] = tm[k], t[kept] = t[k], omega[kept] = omega[k], lf[kept] = lf[k], ls[kept] = ls[k];
-      prev[kept] = prev[k], pen[kept] = pen[k];
-      ++kept;
-    }
-    count = kept;
+    count = fill_holes(done, count, alive, [&](int j, int k) {
+      id[k] = id[j], done[k] = 0;
+      ox[k] = ox[j], oy[k] = oy[j], oz[k] = oz[j], dx[k] = dx[j], dy[k] = dy[j], dz[k] = dz[j];
+      tm[k] = tm[j], t[k] = t[j], omega[k] = omega[j], lf[k] = lf[j], ls[k] = ls[j];
+      prev[k] = prev[j], pen[k] = pen[j];
+    });
   }
   for (int k = 0; k < count; ++k)  // only with max_steps 0: no evaluation at all
     if (!done[k] && s.max_steps <= 0) out[id[k]].t = tm[k], out[id[k]].reason = Termination::MaxSteps;
@@ -576,17 +588,13 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     alive = 0;
     for (int k = 0; k < count; ++k) alive += done[k] ^ 1;
     if (alive == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
-    int kept = 0;
-    for (int k = 0; k < count; ++k) {
-      if (done[k]) continue;
-      id[kept] = id[k], done[kept] = 0;
-      ox[kept] = ox[k], oy[kept] = oy[k], oz[kept] = oz[k], dx[kept] = dx[k], dy[kept] = dy[k], dz[kept] = dz[k];
-      vx[kept] = vx[k], vy[kept] = vy[k], vz[kept] = vz[k];
-      tm[kept] = tm[k], t[kept] = t[k], omega[kept] = omega[k], lf[kept] = lf[k], ls[kept] = ls[k];
-      evals[kept] = evals[k], counted[kept] = counted[k];
-      ++kept;
-    }
-    count = kept;
+    count = fill_holes(done, count, alive, [&](int j, int k) {
+      id[k] = id[j], done[k] = 0;
+      ox[k] = ox[j], oy[k] = oy[j], oz[k] = oz[j], dx[k] = dx[j], dy[k] = dy[j], dz[k] = dz[j];
+      vx[k] = vx[j], vy[k] = vy[j], vz[k] = vz[j];
+      tm[k] = tm[j], t[k] = t[j], omega[k] = omega[j], lf[k] = lf[j], ls[k] = ls[j];
+      evals[k] = evals[j], counted[k] = counted[j];
+    });
   }
   for (int k = 0; k < count; ++k)
     if (!done[k]) {
