@@ -220,6 +220,49 @@ TEST(Render, SameBytesForAnyThreadCount) {
   }
 }
 
+// Free boxes (RenderOptions::free_space): rays that rise above the shapes on a ground plane,
+// towards the sky or a light, end without stepping on. The same bytes as marching every ray
+// to its end, on 1 and 3 threads, compiled or not, plain or over-relaxed; fewer steps of both
+// kinds (but soft shadows', whose penumbra reads every step); none with a layer asked for
+// (whose steps and depth would tell).
+TEST(Render, FreeBoxesEndRaysWithTheSameBytes) {
+  for (const char* mode : {R"(shadows: "hard")", R"(shadows: "soft")", R"(march: "overrelaxed")"}) {
+    Scene s = must_load(std::string("render { width: 96, height: 64, ") + mode + R"( }
+      camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
+      light { position: [3, 5, -2] }
+      light { position: [-4, 3, -1], intensity: 0.4 }
+      material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
+      scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
+            | box([0.15, 0.5, 0.15]).twist(4).translate([-1.2, 0.5, 0]);)");
+    const bool soft = std::string(mode).find("soft") != std::string::npos;
+    RenderOptions off;
+    off.free_space = false;
+    const RenderResult ref = render(s, off);
+    ASSERT_FALSE(ref.image.rgb.empty());
+    EXPECT_EQ(ref.stats.free_boxes, 0);
+    for (RenderOptions::Jit jit : {RenderOptions::Jit::Off, RenderOptions::Jit::On})
+      for (int threads : {1, 3}) {
+        RenderOptions o;
+        o.threads = threads;
+        o.jit = jit;
+        const RenderResult r = render(s, o);
+        EXPECT_EQ(r.image.rgb, ref.image.rgb) << mode << ", " << threads << " threads";
+        // One box: above the twisted box's top (y = 1), where the plane and the sphere are
+        // farther than epsilon too.
+        EXPECT_EQ(r.stats.free_boxes, 1) << mode;
+        EXPECT_EQ(r.stats.reasons[0], ref.stats.reasons[0]);  // the same hits
+        EXPECT_LT(r.stats.primary_steps * 10, ref.stats.primary_steps * 9) << mode;
+        if (soft) EXPECT_EQ(r.stats.shadow_steps, ref.stats.shadow_steps);  // the penumbra reads every step
+        else EXPECT_LT(r.stats.shadow_steps * 10, ref.stats.shadow_steps * 9) << mode;
+      }
+    RenderOptions layers;
+    layers.aovs = aov_bit(Aov::Steps);
+    const RenderResult with_layer = render(s, layers);
+    EXPECT_EQ(with_layer.stats.free_boxes, 0);
+    EXPECT_EQ(with_layer.stats.primary_steps, ref.stats.primary_steps);
+  }
+}
+
 // The compiled tape (eval/jit.hpp) renders the interpreter's bytes: hard and soft shadows,
 // over-relaxed and plain marching, a twist (sin and cos), materials, 1 and 2 threads.
 TEST(Render, CompiledTapeRendersTheSameBytes) {
@@ -547,7 +590,10 @@ TEST(Render, OverrelaxedMarchingTakesFewerStepsForTheSameImage) {
   std::snprintf(text, sizeof text, base, "overrelaxed");
   Scene over = test::must_load(text);
   EXPECT_EQ(over.render.march, MarchMethod::Overrelaxed);
-  RenderResult a = render(plain, {}), b = render(over, {});
+  // (Each marching to its rays' ends: the free boxes would take as many steps off both.)
+  RenderOptions whole;
+  whole.free_space = false;
+  RenderResult a = render(plain, whole), b = render(over, whole);
   EXPECT_LT(b.stats.primary_steps, a.stats.primary_steps * 0.95);
   // The images differ only where hits land at another point within epsilon (a level or two) and
   // on grazing rays near the horizon, which over-relaxation brings home in fewer steps.

@@ -32,7 +32,8 @@ struct RenderCliOptions {
   int frames = 1;
   std::optional<float> time;
   std::vector<std::string> sets, aovs;
-  bool stats = false, json = false, quiet = false, no_prune = false, prune = false, no_jit = false, jit = false;
+  bool stats = false, json = false, quiet = false, no_prune = false, prune = false, no_jit = false, jit = false,
+       no_free_space = false;
 };
 
 const char* reason_name(int r) { return r == 0 ? "hit" : r == 1 ? "max distance" : "max steps"; }
@@ -147,6 +148,7 @@ int run_render(const RenderCliOptions& o) {
   ro.aovs = aovs;
   if (o.no_prune && o.prune) return report_usage("--prune and --no-prune contradict each other");
   ro.prune = o.no_prune ? RenderOptions::Prune::Off : o.prune ? RenderOptions::Prune::On : RenderOptions::Prune::Auto;
+  ro.free_space = !o.no_free_space;
   ro.jit = o.no_jit ? RenderOptions::Jit::Off : o.jit ? RenderOptions::Jit::On : RenderOptions::Jit::Auto;
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
@@ -261,6 +263,7 @@ int run_render(const RenderCliOptions& o) {
     j["frame_seconds"] = frame_seconds;
     j["median_frame_seconds"] = median_seconds;
     j["jit_reused"] = reused;
+    j["free_boxes"] = st.free_boxes;
     j["primary_rays"] = st.primary_rays;
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;
@@ -363,6 +366,9 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for any field (the default: 2D fields of 256 instructions or more, 3D of 128 or more)");
   app.add_flag("--jit", o->jit, "Compile the tape to machine code even for a small render (the default: large ones)");
   app.add_flag("--no-jit", o->no_jit, "Interpret the tape instead of compiling it to machine code (same image)");
+  app.add_flag("--no-free-space", o->no_free_space,
+               "March every ray to its end, also where the field is known to lie above epsilon the rest of its way "
+               "(same image, more steps)");
   app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no pruning; the same image: 2D sign pictures to the byte, 3D within a fraction of a level, where rays cross empty cells in one step)");
   return [o] { return run_render(*o); };
 }

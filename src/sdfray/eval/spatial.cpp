@@ -636,4 +636,84 @@ Bounds marching_region(const std::vector<vec3>& points) {
   return Bounds::box(b.lo - pad, b.hi + pad);
 }
 
+float FreeBoxes::entry(vec3 o, vec3 d, float tmax) const {
+  float t;
+  entries(1, &o.x, &o.y, &o.z, &d.x, &d.y, &d.z, &tmax, &t);
+  return t;
+}
+
+void FreeBoxes::entries(int n, const float* ox, const float* oy, const float* oz, const float* dx, const float* dy,
+                        const float* dz, const float* tmax, float* out) const {
+  constexpr float inf = std::numeric_limits<float>::infinity();
+  for (int k = 0; k < n; ++k) out[k] = inf;
+  // Branch-free, so that the loop vectorises: every lane computes every box.
+  for (int h = 0; h < count; ++h) {
+    const vec3 l = lo[h], u = hi[h];
+    for (int k = 0; k < n; ++k) {
+      const float o3[3] = {ox[k], oy[k], oz[k]}, d3[3] = {dx[k], dy[k], dz[k]};
+      const float l3[3] = {l.x, l.y, l.z}, u3[3] = {u.x, u.y, u.z};
+      bool in = tmax[k] < inf;  // (an infinite end is in no box)
+      float t = 0.f;
+      for (int a = 0; a < 3; ++a) {
+        const float e = std::fma(d3[a], tmax[k], o3[a]);
+        in = in & (e >= l3[a]) & (e <= u3[a]);
+        // Where the ray enters the box along this axis (parallel to it: o = e, inside).
+        const bool moves = d3[a] != 0.f;
+        const float face = d3[a] > 0.f ? l3[a] : u3[a];
+        const float v = (face - o3[a]) / (moves ? d3[a] : 1.f);
+        t = moves && v > t ? v : t;
+      }
+      // A little on, so that the point computed at t is past the face however it rounds.
+      t = t + 1e-6f * t;
+      out[k] = in && t < out[k] ? t : out[k];
+    }
+  }
+}
+
+FreeBoxes free_boxes(const Tape& tape, const Bounds& region, float level) {
+  FreeBoxes fb;
+  if (tape.code.empty() || !region.finite()) return fb;
+  for (int a = 0; a < 3; ++a)
+    if (!(region.lo[a] < region.hi[a])) return fb;
+  IntervalEvaluator iv(tape);
+  auto above = [&](const Bounds& b) {
+    const Interval r = iv.eval({b.lo.x, b.hi.x, false}, {b.lo.y, b.hi.y, false}, {b.lo.z, b.hi.z, false});
+    return !r.maybe_nan && r.lo > level;
+  };
+  // Beyond the rounding of fma(d, t, o) (half an ulp of the largest coordinate) many times.
+  float reach = 0.f;
+  for (int a = 0; a < 3; ++a) reach = std::max({reach, std::fabs(region.lo[a]), std::fabs(region.hi[a])});
+  const float margin = 1e-5f * reach + 1e-6f;
+  for (int a = 0; a < 3; ++a)
+    for (int side = 0; side < 2; ++side) {
+      // The box [T, hi] (side 1) or [lo, T] (side 0) along axis a: the least of it found free.
+      const float extent = region.hi[a] - region.lo[a];
+      auto box = [&](float T) {
+        Bounds b = region;
+        if (side == 1) b.lo[a] = T;
+        else b.hi[a] = T;
+        return b;
+      };
+      // The free end: T a hundredth of the region from its face, else none on this side.
+      float free_t = side == 1 ? region.hi[a] - 0.01f * extent : region.lo[a] + 0.01f * extent;
+      if (!above(box(free_t))) continue;
+      float other = side == 1 ? region.lo[a] : region.hi[a];
+      if (above(box(other))) {
+        free_t = other;
+      } else {
+        for (int step = 0; step < 20; ++step) {
+          const float mid = 0.5f * (free_t + other);
+          if (mid == free_t || mid == other) break;
+          if (above(box(mid))) free_t = mid;
+          else other = mid;
+        }
+      }
+      const Bounds b = box(free_t);
+      fb.lo[fb.count] = b.lo + vec3(margin);
+      fb.hi[fb.count] = b.hi - vec3(margin);
+      ++fb.count;
+    }
+  return fb;
+}
+
 }  // namespace sdfray

@@ -259,4 +259,28 @@ class SpatialField {
 // ends), widened by a twentieth. Empty (lo > hi on an axis) without a finite point.
 Bounds marching_region(const std::vector<vec3>& points);
 
+// Boxes of a region where the field lies above a level: a ray whose point and end both lie in
+// one box stays in it (a box is convex) and cannot hit anything on the rest of its way. Each
+// box is the region with one face moved in as far as the field's interval over it stays
+// above the level (by bisection, in a few dozen interval runs of the tape): above the tallest
+// shape on a ground plane, say. The boxes kept are shrunk by a margin far beyond the rounding
+// of the marcher's points fma(d, t, o) and of entry()'s arithmetic, so that a point they
+// place inside lies in the box the intervals covered.
+struct FreeBoxes {
+  int count = 0;
+  vec3 lo[6], hi[6];  // the shrunk boxes
+  bool inside(int h, vec3 p) const {
+    return p.x >= lo[h].x && p.x <= hi[h].x && p.y >= lo[h].y && p.y <= hi[h].y && p.z >= lo[h].z && p.z <= hi[h].z;
+  }
+  // For the ray o + d t, t <= tmax: the least t from which its points lie in a box its end
+  // fma(d, tmax, o) lies in too, so that it meets nothing from there on; infinity if none.
+  float entry(vec3 o, vec3 d, float tmax) const;
+  // entry() for n rays in arrays (by component), into out[k].
+  void entries(int n, const float* ox, const float* oy, const float* oz, const float* dx, const float* dy,
+               const float* dz, const float* tmax, float* out) const;
+};
+// The boxes of `region` (finite, 3D) where the tape's interval lies above `level` and is
+// never NaN.
+FreeBoxes free_boxes(const Tape& tape, const Bounds& region, float level);
+
 }  // namespace sdfray

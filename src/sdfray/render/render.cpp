@@ -141,6 +141,10 @@ class PacketField {
   // meet nothing.
   void set_cull(const Bounds* box) { cull_ = box; }
   const Bounds* cull() const { return cull_; }
+  // Boxes where the field lies above epsilon (free_boxes), or null: the dense marcher ends a
+  // ray there when its end lies in the same box.
+  void set_free(const FreeBoxes* boxes) { free_ = boxes; }
+  const FreeBoxes* free_boxes() const { return free_; }
 
   void eval(const float* x, const float* y, const float* z, int n, float* out) { run(x, y, z, n, out, nullptr); }
   // eval() for arrays whose lanes past n, up to the next multiple of 16, hold copies of lane 0
@@ -249,6 +253,7 @@ class PacketField {
   BatchEvaluator full_;
   const SpatialField* spatial_;
   const Bounds* cull_ = nullptr;
+  const FreeBoxes* free_ = nullptr;
   // grouped()'s workspace: an open-addressed table from tape id to group, valid where its
   // stamp is the call's epoch, and a group's materials.
   uint32_t stamp_[kTable] = {}, epoch_ = 0;
@@ -313,7 +318,14 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
   alignas(64) int32_t state[L];  // 0: live, else 1 + Termination
   int id[L];
   alignas(64) uint8_t done[L], ended[L + 8] = {};
+  // free_t[k]: from this distance on, ray k's point lies in a free box (FreeBoxes) that its
+  // end lies in too (infinity: never).
+  alignas(64) float free_t[L];
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
+  // A ray whose point and end lie in one free box meets nothing on the rest of its way: it
+  // ends there as at max distance. Over-relaxed, the point it would step back to must lie
+  // in the box too. Not for soft shadows, whose penumbra reads the field all the way.
+  const FreeBoxes* free = penumbra ? nullptr : be.free_boxes();
   for (int k = 0; k < n; ++k) {
     id[k] = k;
     done[k] = 0;
@@ -322,6 +334,8 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
     tm[k] = tmax[k], t[k] = 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f, prev[k] = 1e20f, pen[k] = 1.f;
     out[k] = MarchResult{};
   }
+  if (free) free->entries(n, ox, oy, oz, dx, dy, dz, tm, free_t);
+  else std::fill(free_t, free_t + n, std::numeric_limits<float>::infinity());
   const float relax = s.relaxation, eps = s.epsilon, softness = s.shadow_softness;
   const bool abs_hit = s.hit == HitTest::Abs, soft = penumbra != nullptr, over_relaxed = omega0 > 1.f;
   constexpr int32_t kLive = 0, kHit = 1 + static_cast<int32_t>(Termination::Hit),
@@ -364,7 +378,7 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
         const float back_step = lfk * relax, next_step = fk * relax * om, back = tk - lsk;
         const float step = over ? back_step : next_step;
         const float tn = (over ? back : tk) + step;
-        const int32_t far_or = (!over & (tn >= tm[k])) ? kFar : out_of_steps;
+        const int32_t far_or = (!over & ((tn >= tm[k]) | ((kOver ? back : tk) >= free_t[k]))) ? kFar : out_of_steps;
         state[k] = hit ? kHit : far_or;
         t[k] = hit ? tk : tn;
         if constexpr (kOver) {
@@ -414,7 +428,7 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       id[k] = id[j], done[k] = 0;
       ox[k] = ox[j], oy[k] = oy[j], oz[k] = oz[j], dx[k] = dx[j], dy[k] = dy[j], dz[k] = dz[j];
       tm[k] = tm[j], t[k] = t[j], omega[k] = omega[j], lf[k] = lf[j], ls[k] = ls[j];
-      prev[k] = prev[j], pen[k] = pen[j];
+      prev[k] = prev[j], pen[k] = pen[j], free_t[k] = free_t[j];
     });
   }
   for (int k = 0; k < count; ++k)  // only with max_steps 0: no evaluation at all
@@ -1236,6 +1250,29 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     return result;
   }
   std::fill(result.image.rgb.begin(), result.image.rgb.end(), uint8_t{0});
+  // Every point a primary ray reaches, and the point lights (3D): the view's corners at max
+  // distance, or (`edges`) also the middles of its edges and its centre, where the sphere of
+  // max distance bulges past the corners.
+  auto view_region = [&](bool edges) {
+    const CameraRays cam(scene.camera, s.width, s.height);
+    std::vector<vec3> points{cam.eye};
+    const float w = static_cast<float>(s.width), h = static_cast<float>(s.height);
+    for (float py : {0.f, 0.5f * h, h})
+      for (float px : {0.f, 0.5f * w, w})
+        if (edges || (py != 0.5f * h && px != 0.5f * w)) points.push_back(cam.eye + cam.direction(px, py) * s.max_distance);
+    // Shadow rays towards directional lights run max_distance from any visible point.
+    const size_t view_points = points.size();
+    for (const Light& l : lights) {
+      if (!l.directional) {
+        points.push_back(l.position);
+        continue;
+      }
+      if (s.shadows == ShadowMode::None) continue;
+      const vec3 towards = normalize(-l.position) * s.max_distance;
+      for (size_t k = 0; k < view_points; ++k) points.push_back(points[k] + towards);
+    }
+    return marching_region(points);
+  };
   if (prune && tape.code.size() >= (scene.dim == 2 ? kPruneFrom : std::min<size_t>(kPruneFrom, kPruneFrom3D))) {
     Bounds region;
     if (scene.dim == 2) {
@@ -1244,23 +1281,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
       region = Bounds::box(vec3{scene.view.center.x - half.x, scene.view.center.y - half.y, 0.f},
                            vec3{scene.view.center.x + half.x, scene.view.center.y + half.y, 0.f});
     } else {
-      // Every point a primary ray reaches, and the point lights.
-      const CameraRays cam(scene.camera, s.width, s.height);
-      std::vector<vec3> points{cam.eye};
-      for (float py : {0.f, static_cast<float>(s.height)})
-        for (float px : {0.f, static_cast<float>(s.width)}) points.push_back(cam.eye + cam.direction(px, py) * s.max_distance);
-      // Shadow rays towards directional lights run max_distance from any visible point.
-      const size_t view_points = points.size();
-      for (const Light& l : lights) {
-        if (!l.directional) {
-          points.push_back(l.position);
-          continue;
-        }
-        if (s.shadows == ShadowMode::None) continue;
-        const vec3 towards = normalize(-l.position) * s.max_distance;
-        for (size_t k = 0; k < view_points; ++k) points.push_back(points[k] + towards);
-      }
-      region = marching_region(points);
+      region = view_region(false);
     }
     if (region.finite() && region.lo.x <= region.hi.x && region.lo.y <= region.hi.y && region.lo.z <= region.hi.z)
     {
@@ -1338,6 +1359,17 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), nullptr));
   if (spatial && cull)
     for (auto& w : workers) w->batch.set_cull(&*cull);
+  // Without an index (whose empty cells and shape's box serve the same end), the boxes of the
+  // view where the field lies above epsilon, where a ray whose end lies in the same box ends
+  // without stepping on: above a ground plane's tallest shape, say. A ray so ended is a miss
+  // all the same, so only the layers of steps, reasons, depth and f could tell; with
+  // layers asked for, rays march to their end.
+  FreeBoxes free;
+  if (scene.dim == 3 && !spatial && !aov && opts.free_space) {
+    free = free_boxes(tape, view_region(true), s.epsilon);
+    if (free.count > 0)
+      for (auto& w : workers) w->batch.set_free(&free);
+  }
   std::atomic<const JitKernel*> compiled{nullptr};
   if (compiling) {
     KernelCache& cache = kernel_cache();
@@ -1381,6 +1413,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   for (std::thread& t : pool) t.join();
   if (opts.progress) opts.progress(1.0);
   RenderStats& st = result.stats;
+  st.free_boxes = free.count;
   for (const auto& w : workers) {
     st.primary_rays += w->stats.primary_rays;
     st.shadow_rays += w->stats.shadow_rays;

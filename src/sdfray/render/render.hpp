@@ -79,6 +79,7 @@ struct RenderStats {
   bool jit = false;
   bool jit_reused = false;  // the code compiled for the same tape by an earlier render
   double jit_seconds = 0;
+  int free_boxes = 0;  // the view's free boxes the marcher ended rays in (RenderOptions::free_space)
   std::string jit_missing;
 };
 
@@ -124,6 +125,9 @@ struct RenderOptions {
   // serves the points; On: always (`--jit`); Off: never (`--no-jit`).
   enum class Jit : uint8_t { Auto, On, Off };
   Jit jit = Jit::Auto;
+  // End rays in the view's free boxes (eval/spatial.hpp's free_boxes) without an index: the
+  // same image, fewer steps (`--no-free-space` turns it off, to compare).
+  bool free_space = true;
 };
 
 struct RenderResult {
