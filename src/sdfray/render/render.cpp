@@ -342,6 +342,15 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
                     kFar = 1 + static_cast<int32_t>(Termination::MaxDistance),
                     kSpent = 1 + static_cast<int32_t>(Termination::MaxSteps);
   int count = n, alive = n;
+  // Whether every ray's first point, fma(d, 0, o), is bit for bit the first ray's: the same
+  // origin, each coordinate of it non-zero or +0 (-0 + d * 0 rounds to +0 or -0 with d's sign).
+  bool same_start = n > 1;
+  for (int a = 0; a < 3 && same_start; ++a) {
+    const float* oa = a == 0 ? ox : a == 1 ? oy : oz;
+    const uint32_t bits = std::bit_cast<uint32_t>(oa[0]);
+    if (bits == 0x80000000u) same_start = false;
+    for (int k = 1; k < n && same_start; ++k) same_start = std::bit_cast<uint32_t>(oa[k]) == bits;
+  }
   for (int round = 0; round < s.max_steps && alive > 0; ++round) {
     for (int k = 0; k < count; ++k) {
       x[k] = std::fma(dx[k], t[k], ox[k]);
@@ -349,7 +358,13 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
       z[k] = std::fma(dz[k], t[k], oz[k]);
     }
     for (int k = count; k < ((count + 15) & ~15); ++k) x[k] = x[0], y[k] = y[0], z[k] = z[0];
-    be.eval_padded(x, y, z, count, f);
+    if (round == 0 && same_start) {
+      // Every ray's first point is the same (a camera's rays from the eye): one block.
+      be.eval_padded(x, y, z, 1, f);
+      std::fill(f + 1, f + count, f[0]);
+    } else {
+      be.eval_padded(x, y, z, count, f);
+    }
     const int32_t out_of_steps = round + 1 >= s.max_steps ? kSpent : kLive;
     // Every load unconditional and the tests combined bitwise, so that the loop has no
     // control flow and vectorises without masked loads (AVX2 as well as AVX-512).
