@@ -11,6 +11,14 @@
 #else
 #define SDFRAY_HD
 #endif
+// For the small vector functions (math/vec.hpp) that GCC would otherwise call out of large
+// functions such as the shading loop: inlined, their results are the same (floating-point
+// contraction is off, cmake/Warnings.cmake), and they cost a call no more.
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define SDFRAY_INLINE __attribute__((always_inline)) inline
+#else
+#define SDFRAY_INLINE inline
+#endif
 
 namespace sdfray {
 

@@ -59,13 +59,13 @@ using vec4 = vec<4, float>;
 
 // Component-wise application of a function to one, two or three vectors.
 template <int N, class T, class F>
-SDFRAY_HD vec<N, T> map(const vec<N, T>& a, F f) {
+SDFRAY_HD SDFRAY_INLINE vec<N, T> map(const vec<N, T>& a, F f) {
   vec<N, T> r;
   for (int i = 0; i < N; ++i) r[i] = f(a[i]);
   return r;
 }
 template <int N, class T, class F>
-SDFRAY_HD vec<N, T> map(const vec<N, T>& a, const vec<N, T>& b, F f) {
+SDFRAY_HD SDFRAY_INLINE vec<N, T> map(const vec<N, T>& a, const vec<N, T>& b, F f) {
   vec<N, T> r;
   for (int i = 0; i < N; ++i) r[i] = f(a[i], b[i]);
   return r;
@@ -73,15 +73,15 @@ SDFRAY_HD vec<N, T> map(const vec<N, T>& a, const vec<N, T>& b, F f) {
 
 #define SDFRAY_VEC_BINOP(OP)                                                          \
   template <int N, class T>                                                           \
-  SDFRAY_HD vec<N, T> operator OP(const vec<N, T>& a, const vec<N, T>& b) {           \
+  SDFRAY_HD SDFRAY_INLINE vec<N, T> operator OP(const vec<N, T>& a, const vec<N, T>& b) {           \
     return map(a, b, [](const T& u, const T& v) { return u OP v; });                  \
   }                                                                                   \
   template <int N, class T>                                                           \
-  SDFRAY_HD vec<N, T> operator OP(const vec<N, T>& a, const std::type_identity_t<T>& s) {                   \
+  SDFRAY_HD SDFRAY_INLINE vec<N, T> operator OP(const vec<N, T>& a, const std::type_identity_t<T>& s) {                   \
     return map(a, [&](const T& u) { return u OP s; });                                \
   }                                                                                   \
   template <int N, class T>                                                           \
-  SDFRAY_HD vec<N, T> operator OP(const std::type_identity_t<T>& s, const vec<N, T>& a) {                   \
+  SDFRAY_HD SDFRAY_INLINE vec<N, T> operator OP(const std::type_identity_t<T>& s, const vec<N, T>& a) {                   \
     return map(a, [&](const T& u) { return s OP u; });                                \
   }                                                                                   \
   template <int N, class T>                                                           \
@@ -101,13 +101,13 @@ SDFRAY_HD vec<N, T> operator-(const vec<N, T>& a) {
 
 // Accumulated with fused multiply-adds, last component first: one rounding per term.
 template <int N, class T>
-SDFRAY_HD T dot(const vec<N, T>& a, const vec<N, T>& b) {
+SDFRAY_HD SDFRAY_INLINE T dot(const vec<N, T>& a, const vec<N, T>& b) {
   T s = a[N - 1] * b[N - 1];
   for (int i = N - 2; i >= 0; --i) s = fma(a[i], b[i], s);
   return s;
 }
 template <int N, class T>
-SDFRAY_HD T length(const vec<N, T>& a) {
+SDFRAY_HD SDFRAY_INLINE T length(const vec<N, T>& a) {
   return sqrt(dot(a, a));
 }
 template <int N, class T>
@@ -115,7 +115,7 @@ SDFRAY_HD T distance(const vec<N, T>& a, const vec<N, T>& b) {
   return length(a - b);
 }
 template <int N, class T>
-SDFRAY_HD vec<N, T> normalize(const vec<N, T>& a) {
+SDFRAY_HD SDFRAY_INLINE vec<N, T> normalize(const vec<N, T>& a) {
   return a / length(a);
 }
 template <class T>
