@@ -260,6 +260,12 @@ TEST(Render, FreeBoxesEndRaysWithTheSameBytes) {
     const RenderResult with_layer = render(s, layers);
     EXPECT_EQ(with_layer.stats.free_boxes, 0);
     EXPECT_EQ(with_layer.stats.primary_steps, ref.stats.primary_steps);
+    // --no-prune is the brute-force path: no free boxes either.
+    RenderOptions brute;
+    brute.prune = RenderOptions::Prune::Off;
+    const RenderResult whole = render(s, brute);
+    EXPECT_EQ(whole.stats.free_boxes, 0);
+    EXPECT_EQ(whole.stats.primary_steps, ref.stats.primary_steps);
   }
 }
 

@@ -1380,7 +1380,8 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   // all the same, so only the layers of steps, reasons, depth and f could tell; with
   // layers asked for, rays march to their end.
   FreeBoxes free;
-  if (scene.dim == 3 && !spatial && !aov && opts.free_space) {
+  // (`--no-prune` is the brute-force path: no interval skipping of either kind.)
+  if (scene.dim == 3 && !spatial && !aov && opts.free_space && opts.prune != RenderOptions::Prune::Off) {
     free = free_boxes(tape, view_region(true), s.epsilon);
     if (free.count > 0)
       for (auto& w : workers) w->batch.set_free(&free);

@@ -126,7 +126,8 @@ struct RenderOptions {
   enum class Jit : uint8_t { Auto, On, Off };
   Jit jit = Jit::Auto;
   // End rays in the view's free boxes (eval/spatial.hpp's free_boxes) without an index: the
-  // same image, fewer steps (`--no-free-space` turns it off, to compare).
+  // same image, fewer steps (`--no-free-space` turns it off, to compare; so does Prune::Off,
+  // the brute-force path).
   bool free_space = true;
 };
 
