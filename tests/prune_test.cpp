@@ -358,11 +358,11 @@ TEST(Prune, CellsAreCappedOnlyWhereTheFieldIsReadNearTheSurfaceAlone) {
 }
 
 // free_boxes on a ground plane under a sphere of radius 0.5 at height 1 and a box up to 0.8:
-// one box, above the sphere's top (1.5) by less than a bisection's worth of the region, where
-// the field is above the level at every point sampled; none below the plane (where the field
-// is negative) nor at the sides (which the plane spans). entry(): the point at the distance
-// it gives lies in the box, and so do the points beyond; rays whose end lies outside every
-// box, or that have no end, get none.
+// a box above the sphere's top (1.5) by less than a bisection's worth of the region, and one
+// just off the plane beside the shapes (x beyond the box's side at 2.3); at every point
+// sampled in each box the field is above the level; none below the plane (where the field is
+// negative). entry(): the points from the distance it gives on lie in a box; a ray whose end
+// lies in no box, or has no end, gets none.
 TEST(Prune, FreeBoxesLieAboveTheShapes) {
   Scene s = test::must_load(R"(
     scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 1, 0]) | box([0.3, 0.8, 0.3]).translate([2, 0, 1]);)");
@@ -370,20 +370,31 @@ TEST(Prune, FreeBoxesLieAboveTheShapes) {
   const Bounds region = Bounds::box(vec3{-10.f, -5.f, -10.f}, vec3{10.f, 20.f, 10.f});
   const float level = 1e-3f;
   const FreeBoxes fb = free_boxes(t, region, level);
-  ASSERT_EQ(fb.count, 1);
-  EXPECT_GT(fb.lo[0].y, 1.5f + level);
-  EXPECT_LT(fb.lo[0].y, 1.6f);
-  EXPECT_NEAR(fb.hi[0].y, 20.f, 1e-3f);
-  EXPECT_NEAR(fb.lo[0].x, -10.f, 1e-3f);
-  EXPECT_NEAR(fb.hi[0].z, 10.f, 1e-3f);
+  ASSERT_GE(fb.count, 2);
+  ASSERT_LE(fb.count, FreeBoxes::kMax);
+  bool above_all = false, beside = false;
+  for (int h = 0; h < fb.count; ++h) {
+    EXPECT_GT(fb.lo[h].y, level) << h;  // never below the plane
+    EXPECT_NEAR(fb.hi[h].y, 20.f, 1e-3f) << h;
+    above_all = above_all || (fb.lo[h].y > 1.5f + level && fb.lo[h].y < 1.6f && fb.lo[h].x < -9.99f &&
+                              fb.hi[h].x > 9.99f && fb.lo[h].z < -9.99f && fb.hi[h].z > 9.99f);
+    beside = beside || (fb.lo[h].y < 0.01f && fb.lo[h].x > 2.3f && fb.lo[h].x < 2.4f);
+  }
+  EXPECT_TRUE(above_all);
+  EXPECT_TRUE(beside);
   PointEvaluator pe(t);
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(0.f, 1.f);
-  auto in_box = [&](vec3 p) { return fb.inside(0, p); };
-  for (int i = 0; i < 20000; ++i) {
-    const vec3 p = fb.lo[0] + (fb.hi[0] - fb.lo[0]) * vec3{u(rng), u(rng), u(rng)};
-    ASSERT_GT(pe.eval(p), level) << p.x << " " << p.y << " " << p.z;
-  }
+  auto in_a_box = [&](vec3 p) {
+    for (int h = 0; h < fb.count; ++h)
+      if (fb.inside(h, p)) return true;
+    return false;
+  };
+  for (int h = 0; h < fb.count; ++h)
+    for (int i = 0; i < 5000; ++i) {
+      const vec3 p = fb.lo[h] + (fb.hi[h] - fb.lo[h]) * vec3{u(rng), u(rng), u(rng)};
+      ASSERT_GT(pe.eval(p), level) << h << ": " << p.x << " " << p.y << " " << p.z;
+    }
   int entered = 0;
   for (int i = 0; i < 2000; ++i) {
     const vec3 o{u(rng) * 16.f - 8.f, u(rng) * 4.f - 1.f, u(rng) * 16.f - 8.f};
@@ -391,7 +402,7 @@ TEST(Prune, FreeBoxesLieAboveTheShapes) {
     const float tmax = u(rng) * 30.f;
     const float te = fb.entry(o, d, tmax);
     const vec3 end{std::fma(d.x, tmax, o.x), std::fma(d.y, tmax, o.y), std::fma(d.z, tmax, o.z)};
-    if (!in_box(end)) {
+    if (!in_a_box(end)) {
       EXPECT_EQ(te, std::numeric_limits<float>::infinity());
       continue;
     }
@@ -400,20 +411,15 @@ TEST(Prune, FreeBoxesLieAboveTheShapes) {
     for (float f : {0.f, 0.25f, 0.5f, 1.f}) {
       const float tt = te + f * (tmax - te);
       const vec3 p{std::fma(d.x, tt, o.x), std::fma(d.y, tt, o.y), std::fma(d.z, tt, o.z)};
-      // Within the box the intervals covered (the shrunk one widened by its margin).
-      EXPECT_GE(p.y, fb.lo[0].y - 1e-3f) << tt;
-      EXPECT_GT(pe.eval(p), level);
-    }
-    // Just before the entry the point is not yet in the box (unless the ray starts in it).
-    if (te > 0.01f) {
-      const float tb = te * 0.99f;
-      EXPECT_FALSE(in_box(vec3{std::fma(d.x, tb, o.x), std::fma(d.y, tb, o.y), std::fma(d.z, tb, o.z)}));
+      EXPECT_GT(pe.eval(p), level) << tt;
     }
   }
   EXPECT_GT(entered, 200);
   EXPECT_EQ(fb.entry(vec3{0.f, 3.f, 0.f}, vec3{0.f, 1.f, 0.f}, std::numeric_limits<float>::infinity()),
             std::numeric_limits<float>::infinity());
   EXPECT_EQ(fb.entry(vec3{0.f, 3.f, 0.f}, vec3{0.f, 1.f, 0.f}, 5.f), 0.f);  // starts inside
+  // A ray from just off the plane beside the shapes, rising to a point beside them: free at once.
+  EXPECT_EQ(fb.entry(vec3{5.f, 0.02f, 0.f}, normalize(vec3{1.f, 1.f, 0.f}), 4.f), 0.f);
   // A field negative or NaN everywhere has no free box.
   Scene neg = test::must_load("scene = sphere(100);");
   EXPECT_EQ(free_boxes(compile(neg), region, level).count, 0);

@@ -247,8 +247,9 @@ TEST(Render, FreeBoxesEndRaysWithTheSameBytes) {
         o.jit = jit;
         const RenderResult r = render(s, o);
         EXPECT_EQ(r.image.rgb, ref.image.rgb) << mode << ", " << threads << " threads";
-        // One box: above the twisted box's top (y = 1), where the plane and the sphere are
-        // farther than epsilon too.
+        // Above the twisted box's top (y = 1), where the plane and the sphere are farther
+        // than epsilon too (beside the shapes the twist's interval spreads its box over
+        // every direction below that, so no other box lies outside this one).
         EXPECT_EQ(r.stats.free_boxes, 1) << mode;
         EXPECT_EQ(r.stats.reasons[0], ref.stats.reasons[0]);  // the same hits
         EXPECT_LT(r.stats.primary_steps * 10, ref.stats.primary_steps * 9) << mode;

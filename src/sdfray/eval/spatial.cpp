@@ -680,39 +680,82 @@ FreeBoxes free_boxes(const Tape& tape, const Bounds& region, float level) {
     const Interval r = iv.eval({b.lo.x, b.hi.x, false}, {b.lo.y, b.hi.y, false}, {b.lo.z, b.hi.z, false});
     return !r.maybe_nan && r.lo > level;
   };
+  // `base` with its low face (side 1: the box [T, hi] along axis a) or its high face (side 0:
+  // [lo, T]) moved in as little as keeps the box above the level, by bisection from a slab of
+  // a hundredth of the region; false when even that slab is not.
+  auto move_face = [&](const Bounds& base, int a, int side, Bounds* out) {
+    const float extent = base.hi[a] - base.lo[a];
+    auto box = [&](float T) {
+      Bounds b = base;
+      if (side == 1) b.lo[a] = T;
+      else b.hi[a] = T;
+      return b;
+    };
+    float free_t = side == 1 ? base.hi[a] - 0.01f * extent : base.lo[a] + 0.01f * extent;
+    if (!above(box(free_t))) return false;
+    float other = side == 1 ? base.lo[a] : base.hi[a];
+    if (above(box(other))) {
+      free_t = other;
+    } else {
+      for (int step = 0; step < 20; ++step) {
+        const float mid = 0.5f * (free_t + other);
+        if (mid == free_t || mid == other) break;
+        if (above(box(mid))) free_t = mid;
+        else other = mid;
+      }
+    }
+    *out = box(free_t);
+    return true;
+  };
+  std::vector<Bounds> found;
+  // One face moved in: above the tallest shape on a ground plane, say.
+  for (int a = 0; a < 3; ++a)
+    for (int side = 0; side < 2; ++side) {
+      Bounds b;
+      if (move_face(region, a, side, &b)) found.push_back(b);
+    }
+  // Two faces: the first as little as a slab at the second's side needs (just off a ground
+  // plane), then the second (beside the shapes standing on it), so that shadow rays from the
+  // plane away from the shapes towards a light end at once.
+  for (int a1 = 0; a1 < 3; ++a1)
+    for (int s1 = 0; s1 < 2; ++s1)
+      for (int a2 = 0; a2 < 3; ++a2)
+        for (int s2 = 0; s2 < 2; ++s2) {
+          if (a2 == a1) continue;
+          Bounds slab = region;
+          const float extent = region.hi[a2] - region.lo[a2];
+          if (s2 == 1) slab.lo[a2] = region.hi[a2] - 0.01f * extent;
+          else slab.hi[a2] = region.lo[a2] + 0.01f * extent;
+          Bounds first, both;
+          if (!move_face(slab, a1, s1, &first)) continue;
+          Bounds base = region;
+          base.lo[a1] = first.lo[a1], base.hi[a1] = first.hi[a1];
+          if (move_face(base, a2, s2, &both)) found.push_back(both);
+        }
+  // Those within another dropped; the largest kept.
+  auto volume = [](const Bounds& b) {
+    return static_cast<double>(b.hi.x - b.lo.x) * (b.hi.y - b.lo.y) * (b.hi.z - b.lo.z);
+  };
+  auto within = [](const Bounds& in, const Bounds& out) {
+    return in.lo.x >= out.lo.x && in.lo.y >= out.lo.y && in.lo.z >= out.lo.z && in.hi.x <= out.hi.x &&
+           in.hi.y <= out.hi.y && in.hi.z <= out.hi.z;
+  };
+  std::stable_sort(found.begin(), found.end(), [&](const Bounds& x, const Bounds& y) { return volume(x) > volume(y); });
+  std::vector<Bounds> kept;
+  for (const Bounds& b : found) {
+    bool inside_another = false;
+    for (const Bounds& k : kept) inside_another = inside_another || within(b, k);
+    if (!inside_another && kept.size() < static_cast<size_t>(FreeBoxes::kMax)) kept.push_back(b);
+  }
   // Beyond the rounding of fma(d, t, o) (half an ulp of the largest coordinate) many times.
   float reach = 0.f;
   for (int a = 0; a < 3; ++a) reach = std::max({reach, std::fabs(region.lo[a]), std::fabs(region.hi[a])});
   const float margin = 1e-5f * reach + 1e-6f;
-  for (int a = 0; a < 3; ++a)
-    for (int side = 0; side < 2; ++side) {
-      // The box [T, hi] (side 1) or [lo, T] (side 0) along axis a: the least of it found free.
-      const float extent = region.hi[a] - region.lo[a];
-      auto box = [&](float T) {
-        Bounds b = region;
-        if (side == 1) b.lo[a] = T;
-        else b.hi[a] = T;
-        return b;
-      };
-      // The free end: T a hundredth of the region from its face, else none on this side.
-      float free_t = side == 1 ? region.hi[a] - 0.01f * extent : region.lo[a] + 0.01f * extent;
-      if (!above(box(free_t))) continue;
-      float other = side == 1 ? region.lo[a] : region.hi[a];
-      if (above(box(other))) {
-        free_t = other;
-      } else {
-        for (int step = 0; step < 20; ++step) {
-          const float mid = 0.5f * (free_t + other);
-          if (mid == free_t || mid == other) break;
-          if (above(box(mid))) free_t = mid;
-          else other = mid;
-        }
-      }
-      const Bounds b = box(free_t);
-      fb.lo[fb.count] = b.lo + vec3(margin);
-      fb.hi[fb.count] = b.hi - vec3(margin);
-      ++fb.count;
-    }
+  for (const Bounds& b : kept) {
+    fb.lo[fb.count] = b.lo + vec3(margin);
+    fb.hi[fb.count] = b.hi - vec3(margin);
+    ++fb.count;
+  }
   return fb;
 }
 

@@ -262,13 +262,16 @@ Bounds marching_region(const std::vector<vec3>& points);
 // Boxes of a region where the field lies above a level: a ray whose point and end both lie in
 // one box stays in it (a box is convex) and cannot hit anything on the rest of its way. Each
 // box is the region with one face moved in as far as the field's interval over it stays
-// above the level (by bisection, in a few dozen interval runs of the tape): above the tallest
-// shape on a ground plane, say. The boxes kept are shrunk by a margin far beyond the rounding
-// of the marcher's points fma(d, t, o) and of entry()'s arithmetic, so that a point they
-// place inside lies in the box the intervals covered.
+// above the level (by bisection): above the tallest shape on a ground plane, say; or with two
+// faces moved, the first as little as the second needs: just off the plane, beside the
+// shapes. About a thousand interval runs of the tape; at most kMax boxes, the largest, none
+// within another. The boxes kept are shrunk by a margin far beyond the rounding of the
+// marcher's points fma(d, t, o) and of entry()'s arithmetic, so that a point they place
+// inside lies in the box the intervals covered.
 struct FreeBoxes {
+  static constexpr int kMax = 8;
   int count = 0;
-  vec3 lo[6], hi[6];  // the shrunk boxes
+  vec3 lo[kMax], hi[kMax];  // the shrunk boxes
   bool inside(int h, vec3 p) const {
     return p.x >= lo[h].x && p.x <= hi[h].x && p.y >= lo[h].y && p.y <= hi[h].y && p.z >= lo[h].z && p.z <= hi[h].z;
   }
