@@ -198,15 +198,18 @@ TEST(Render, NormalMethodsAgreeWithTheExactNormal) {
   EXPECT_LT(mean_error[2], mean_error[0]);
 }
 
-TEST(Render, SameBytesForAnyThreadCount) {
-  Scene s = must_load(R"(
-    render { width: 97, height: 55, samples: 4 }
+// The thesis's kind of scene: a ground plane, a sphere, a twisted box, two lights (after a
+// `render` block).
+const char* const kGroundScene = R"(
     camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
     light { position: [3, 5, -2] }
     light { position: [-4, 3, -1], intensity: 0.4 }
     material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
     scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
-          | box([0.15, 0.5, 0.15]).twist(4).translate([-1.2, 0.5, 0]);)");
+          | box([0.15, 0.5, 0.15]).twist(4).translate([-1.2, 0.5, 0]);)";
+
+TEST(Render, SameBytesForAnyThreadCount) {
+  Scene s = must_load(std::string("render { width: 97, height: 55, samples: 4 }") + kGroundScene);
   Tape tape = compile(s);
   std::vector<uint8_t> ref;
   for (int threads : {1, 2, 7}) {
@@ -227,13 +230,7 @@ TEST(Render, SameBytesForAnyThreadCount) {
 // (whose steps and depth would tell).
 TEST(Render, FreeBoxesEndRaysWithTheSameBytes) {
   for (const char* mode : {R"(shadows: "hard")", R"(shadows: "soft")", R"(march: "overrelaxed")"}) {
-    Scene s = must_load(std::string("render { width: 96, height: 64, ") + mode + R"( }
-      camera { eye: [0, 1.5, -4], target: [0, 0.4, 0], fov: 50deg }
-      light { position: [3, 5, -2] }
-      light { position: [-4, 3, -1], intensity: 0.4 }
-      material red { color: [0.9, 0.2, 0.2], specular: 0.6 }
-      scene = plane([0, 1, 0], 0) | sphere(0.5).translate([0, 0.5, 0]).material(red)
-            | box([0.15, 0.5, 0.15]).twist(4).translate([-1.2, 0.5, 0]);)");
+    Scene s = must_load(std::string("render { width: 96, height: 64, ") + mode + " }" + kGroundScene);
     const bool soft = std::string(mode).find("soft") != std::string::npos;
     RenderOptions off;
     off.free_space = false;
