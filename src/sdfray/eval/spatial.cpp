@@ -732,20 +732,21 @@ FreeBoxes free_boxes(const Tape& tape, const Bounds& region, float level) {
           base.lo[a1] = first.lo[a1], base.hi[a1] = first.hi[a1];
           if (move_face(base, a2, s2, &both)) found.push_back(both);
         }
-  // Those within another dropped; the largest kept.
+  // The largest first; a box kept only where it adds a hundredth of the region to what each
+  // box kept covers (every box costs every ray a test: the thesis scene's twist spreads its
+  // interval over every direction below its top, so that its boxes beside the shapes add a
+  // sliver over the one above them, and cost more than they saved).
   auto volume = [](const Bounds& b) {
-    return static_cast<double>(b.hi.x - b.lo.x) * (b.hi.y - b.lo.y) * (b.hi.z - b.lo.z);
-  };
-  auto within = [](const Bounds& in, const Bounds& out) {
-    return in.lo.x >= out.lo.x && in.lo.y >= out.lo.y && in.lo.z >= out.lo.z && in.hi.x <= out.hi.x &&
-           in.hi.y <= out.hi.y && in.hi.z <= out.hi.z;
+    const double x = b.hi.x - b.lo.x, y = b.hi.y - b.lo.y, z = b.hi.z - b.lo.z;
+    return x > 0 && y > 0 && z > 0 ? x * y * z : 0.0;
   };
   std::stable_sort(found.begin(), found.end(), [&](const Bounds& x, const Bounds& y) { return volume(x) > volume(y); });
   std::vector<Bounds> kept;
+  const double enough = 0.01 * volume(region);
   for (const Bounds& b : found) {
-    bool inside_another = false;
-    for (const Bounds& k : kept) inside_another = inside_another || within(b, k);
-    if (!inside_another && kept.size() < static_cast<size_t>(FreeBoxes::kMax)) kept.push_back(b);
+    double overlap = 0.0;
+    for (const Bounds& k : kept) overlap = std::max(overlap, volume(b.intersect(k)));
+    if (volume(b) - overlap > enough && kept.size() < static_cast<size_t>(FreeBoxes::kMax)) kept.push_back(b);
   }
   // Beyond the rounding of fma(d, t, o) (half an ulp of the largest coordinate) many times.
   float reach = 0.f;

@@ -264,8 +264,8 @@ Bounds marching_region(const std::vector<vec3>& points);
 // box is the region with one face moved in as far as the field's interval over it stays
 // above the level (by bisection): above the tallest shape on a ground plane, say; or with two
 // faces moved, the first as little as the second needs: just off the plane, beside the
-// shapes. About a thousand interval runs of the tape; at most kMax boxes, the largest, none
-// within another. The boxes kept are shrunk by a margin far beyond the rounding of the
+// shapes. About a thousand interval runs of the tape; at most kMax boxes, the largest, each
+// adding a hundredth of the region to any other. The boxes kept are shrunk by a margin far beyond the rounding of the
 // marcher's points fma(d, t, o) and of entry()'s arithmetic, so that a point they place
 // inside lies in the box the intervals covered.
 struct FreeBoxes {
