@@ -115,7 +115,7 @@ struct RenderOptions {
   // Evaluate with the tapes of a spatial index (eval/spatial.hpp), or per screen tile for
   // sign pictures (render/sign_picture.hpp): fewer instructions per evaluation; the same
   // bytes in 2D, within a fraction of a level in 3D (empty cells are crossed in one step).
-  // Auto: 2D fields of at least 256 instructions, 3D fields of at least 1,024. On: any
+  // Auto: 2D fields of at least 256 instructions, 3D fields of at least 128. On: any
   // field. Off: the whole tape everywhere (`--no-prune`).
   enum class Prune : uint8_t { Auto, On, Off };
   Prune prune = Prune::Auto;
