@@ -393,7 +393,10 @@ void march_dense(PacketField& be, int n, const vec3* o, const vec3* d, const flo
         const float back_step = lfk * relax, next_step = fk * relax * om, back = tk - lsk;
         const float step = over ? back_step : next_step;
         const float tn = (over ? back : tk) + step;
-        const int32_t far_or = (!over & ((tn >= tm[k]) | ((kOver ? back : tk) >= free_t[k]))) ? kFar : out_of_steps;
+        // Past max distance, or in a free box (from where it meets nothing).
+        const bool beyond = (tn >= tm[k]) | ((kOver ? back : tk) >= free_t[k]);
+        const bool forward = !over;
+        const int32_t far_or = (forward & beyond) ? kFar : out_of_steps;
         state[k] = hit ? kHit : far_or;
         t[k] = hit ? tk : tn;
         if constexpr (kOver) {
