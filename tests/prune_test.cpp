@@ -11,6 +11,7 @@
 #include <string>
 
 #include "sdfray/eval/interval.hpp"
+#include "sdfray/eval/point.hpp"
 #include "sdfray/eval/spatial.hpp"
 #include "sdfray/lang/evaluate.hpp"
 #include "sdfray/render/render.hpp"
@@ -20,20 +21,22 @@
 namespace sdfray {
 namespace {
 
-// A union of n random spheres in [-1, 1]^3 with three materials, and a smooth blend.
-std::string sphere_scene(int n, int width, int height) {
+// A union of n random spheres in [-1, 1]^3 with three materials (or all of material a), and
+// a smooth blend.
+std::string sphere_scene(int n, int width, int height, bool one_material = false) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(-1.f, 1.f), r(0.03f, 0.09f);
   std::string s = "render { width: " + std::to_string(width) + ", height: " + std::to_string(height) +
                   " }\ncamera { eye: [0.5, 1.2, -3.2], target: [0, 0, 0], fov: 45deg }\n"
                   "material a { color: [1, 0.2, 0.2] }\nmaterial b { color: [0.2, 1, 0.2] }\n"
                   "material c { color: [0.2, 0.2, 1] }\nscene = smooth_union(sphere(0.2).material(a), "
-                  "box([0.15, 0.15, 0.15]).translate([0.2, 0, 0]).material(b), 0.1)";
+                  "box([0.15, 0.15, 0.15]).translate([0.2, 0, 0]).material(" +
+                  std::string(one_material ? "a" : "b") + "), 0.1)";
   const char* mats[3] = {"a", "b", "c"};
   for (int i = 0; i < n; ++i) {
     char buf[200];
     std::snprintf(buf, sizeof buf, "\n  | sphere(%.4f).translate([%.4f, %.4f, %.4f]).material(%s)", r(rng), u(rng),
-                  u(rng), u(rng), mats[i % 3]);
+                  u(rng), u(rng), one_material ? "a" : mats[i % 3]);
     s += buf;
   }
   return s + ";\n";
@@ -308,6 +311,43 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   Scene small = test::must_load(sphere_scene(4, 32, 18));
   ASSERT_LT(compile(small).code.size(), 512u);
   EXPECT_FALSE(render(small, automatic).stats.pruned);
+}
+
+// A field of one material is indexed over its values alone (uniform_material): the cells
+// hold no tags, the hits take the material unevaluated, and the picture is the unpruned one
+// as for three materials above.
+TEST(Prune, OneMaterialIsIndexedWithoutTags) {
+  Scene s = test::must_load(sphere_scene(300, 96, 54, true));
+  const Tape tape = compile(s);
+  // Material a, as the point evaluator finds it inside the first sphere.
+  MaterialSample inside;
+  PointEvaluator(tape).eval_material(vec3{0, 0, 0}, &inside);
+  const int id = inside.id;
+  ASSERT_GT(id, 1);  // (1: the default material)
+  ASSERT_EQ(uniform_material(tape), id);
+  RenderOptions o;
+  o.aovs = aov_bit(Aov::Reason) | aov_bit(Aov::Material);
+  o.prune = RenderOptions::Prune::On;
+  RenderResult pruned = render(s, o);
+  o.prune = RenderOptions::Prune::Off;
+  RenderResult whole = render(s, o);
+  ASSERT_TRUE(pruned.stats.pruned);
+  EXPECT_EQ(pruned.stats.prune.full_size, values_only(tape).code.size());
+  EXPECT_LT(pruned.stats.prune.full_size, tape.code.size());
+  double sum = 0;
+  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
+  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
+  int hits = 0;
+  for (size_t i = 0; i < pruned.aov.reason.size(); ++i)
+    if (pruned.aov.reason[i] == 0.f) {
+      ++hits;
+      ASSERT_EQ(pruned.aov.material[i], static_cast<float>(id)) << i;
+      ASSERT_EQ(whole.aov.material[i], static_cast<float>(id)) << i;
+    }
+  EXPECT_GT(hits, 500);
+  // Three materials: the tags stay in the cells.
+  RenderResult three = render_with(test::must_load(sphere_scene(300, 96, 54)), RenderOptions::Prune::On);
+  EXPECT_EQ(three.stats.prune.full_size, compile(test::must_load(sphere_scene(300, 96, 54))).code.size());
 }
 
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of

@@ -566,3 +566,46 @@ TEST(BatchMaterial, TaglessTapesComputeTheSameValues) {
 
 }  // namespace
 }  // namespace sdfray
+
+namespace {
+
+// uniform_material's answer, and whether the point evaluator agrees at 2,000 points of
+// [-1.5, 1.5]^3: every point {id, 0, 0} where it says one id.
+int uniform_checked(const std::string& src) {
+  Scene s = test::must_load(src);
+  Tape tape = compile(s);
+  const int id = uniform_material(tape);
+  if (id < 0) return id;
+  PointEvaluator pe(tape);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  for (int i = 0; i < 2000; ++i) {
+    MaterialSample m;
+    pe.eval_material(vec3{u(rng), u(rng), u(rng)}, &m);
+    EXPECT_EQ(m.id, id) << src;
+    EXPECT_EQ(m.other, 0) << src;
+    EXPECT_EQ(m.weight, 0.f) << src;
+    if (m.id != id) break;
+  }
+  return id;
+}
+
+}  // namespace
+
+// One material everywhere, however the shapes of that material are combined; none where
+// two differ, or where a shape has none beside one that has.
+TEST(UnitMaterials, UniformMaterialOfAField) {
+  const std::string mats = "material a { color: [1, 0, 0] }\nmaterial b { color: [0, 1, 0] }\n";
+  EXPECT_EQ(uniform_checked("scene = sphere(0.5) | box([0.3, 0.3, 0.3]).translate([0.6, 0, 0]);"), 0);
+  const int a = uniform_checked(mats + "scene = sphere(0.5).material(a);");
+  EXPECT_GT(a, 0);
+  EXPECT_EQ(uniform_checked(mats + R"(scene = smooth_union(sphere(0.5).material(a),
+      box([0.4, 0.4, 0.4]).translate([0.6, 0.2, 0]).material(a), 0.3)
+      | (box([0.3, 0.3, 0.3]) - sphere(0.35)).translate([-1, 0.3, 0]).material(a)
+      | (sphere(0.4) & box([0.3, 0.5, 0.3]).material(a)).translate([0, 0.3, 1]).material(a);)"), a);
+  // The outer tag decides, whatever is inside it.
+  EXPECT_EQ(uniform_checked(mats + "scene = (sphere(0.5).material(b) | box([0.3, 0.3, 0.3]).material(a)).material(a);"), a);
+  EXPECT_EQ(uniform_checked(mats + "scene = sphere(0.5).material(a) | box([0.3, 0.3, 0.3]).translate([0.6, 0, 0]).material(b);"), -1);
+  EXPECT_EQ(uniform_checked(mats + "scene = smooth_union(sphere(0.5).material(a), box([0.3, 0.3, 0.3]).translate([0.6, 0, 0]), 0.2);"), -1);
+  EXPECT_EQ(uniform_checked(mats + "scene = sphere(0.5).material(a) - box([0.3, 0.3, 0.3]).material(b);"), -1);
+}

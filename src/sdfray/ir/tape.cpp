@@ -57,6 +57,38 @@ Tape values_only(const Tape& tape) {
   return out;
 }
 
+int uniform_material(const Tape& tape) {
+  // Per instruction: the one id its material is at every point (0: none), or kMany. The
+  // rules are the evaluators' (MaterialRule): a tag sets its id; a pick, choice or blend
+  // between two sides is one id only where both sides are that id (a blend of equal ids
+  // blends nothing); `First` takes the first argument's id that is not none.
+  constexpr int kMany = -1;
+  std::vector<int> one(tape.code.size(), 0);
+  for (size_t i = 0; i < tape.code.size(); ++i) {
+    const Instr& in = tape.code[i];
+    const OpInfo& info = op_info(in.op);
+    const int a = info.arity >= 1 ? one[in.a] : 0, b = info.arity >= 2 ? one[in.b] : 0,
+              c = info.arity >= 3 ? one[in.c] : 0;
+    auto both = [](int u, int v) { return u == v ? u : kMany; };
+    switch (info.material) {
+      case MaterialRule::Tag:
+        one[i] = static_cast<int>(in.imm);
+        break;
+      case MaterialRule::Pick:
+      case MaterialRule::Blend:
+        one[i] = both(a, b);
+        break;
+      case MaterialRule::Choose:
+        one[i] = both(b, c);
+        break;
+      case MaterialRule::First:
+        one[i] = a != 0 ? a : b != 0 ? b : c;
+        break;
+    }
+  }
+  return tape.code.empty() ? 0 : one.back();
+}
+
 size_t Tape::count(Op op) const {
   size_t n = 0;
   for (const Instr& in : code) n += in.op == op;

@@ -59,4 +59,10 @@ struct Tape {
 // come last (a tape with instructions the result does not use), the tape as it is.
 Tape values_only(const Tape& tape);
 
+// The material every point of the field takes, when the tape's material rules give one
+// everywhere (the material evaluators' result is then {id, 0, 0} at every point): each tag
+// the same id, say, however the shapes are combined, blended or selected. 0: no material
+// anywhere (no tags); -1: materials that differ from point to point, or may.
+int uniform_material(const Tape& tape);
+
 }  // namespace sdfray

@@ -812,6 +812,8 @@ struct Worker {
   PointEvaluator point;
   PacketField batch;
   const bool tagged = tape.count(Op::Material) > 0;  // the tape has material tags
+  // The material of every point, when one (uniform_material): hits take it unevaluated.
+  const int uniform = tagged ? uniform_material(tape) : 0;
   RenderStats stats;
   // Per-ray values of the last packet, for the AOVs (filled only when `record_aov`).
   struct AovSample {
@@ -885,8 +887,8 @@ struct Worker {
     MaterialSample mat[L];
     // A tape without material tags gives every point no material (the default one): no
     // evaluation for it.
-    if (!tagged) {
-      for (int k = 0; k < nh; ++k) mat[hits[k]] = MaterialSample{};
+    if (uniform >= 0) {
+      for (int k = 0; k < nh; ++k) mat[hits[k]] = MaterialSample{uniform, 0, 0.f};
     } else {
       alignas(64) float hx[L], hy[L], hz[L], hf[L];
       MaterialSample hm[L];
@@ -1350,7 +1352,12 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
           two = s.shadows == ShadowMode::Soft || s.ao > 0.f;
         }
       }
-      spatial = std::make_unique<SpatialField>(tape, region, scene.dim, so, two ? &outer : nullptr);
+      // A field of one material needs no tags in its cells (the hits take it unevaluated):
+      // the index is built over the values alone (a third fewer instructions on
+      // molecule.json, whose 1,001 spheres are all one material).
+      const bool one_material = scene.dim == 3 && tape.count(Op::Material) > 0 && uniform_material(tape) >= 0;
+      spatial = std::make_unique<SpatialField>(one_material ? values_only(tape) : tape, region, scene.dim, so,
+                                               two ? &outer : nullptr);
     }
   }
   // The whole tape as machine code, shared by the workers (the cells' tapes are interpreted).
