@@ -150,6 +150,54 @@ TEST(Prune, EmptyCellCrossingsStepOverNoSurface) {
   EXPECT_GT(beyond, crossed * 9 / 10);
 }
 
+// The clearance the camera rays' cones step by (SpatialField::clearance): no point of the
+// ball around p comes down to the threshold, inside the region or out of it (with the
+// outside known free), and where p's cell is not empty, the tape named computes the whole
+// tape's float at p. Without the outside known free, points out of the region have none.
+TEST(Prune, ClearanceBallsHoldNoSurface) {
+  const Tape tape = spheres_tape();
+  SpatialOptions o = empty_cell_options();
+  o.outside_free = true;  // (the spheres lie within [-1.15, 1.15]^3)
+  SpatialField field(tape, spheres_region(), 3, o);
+  ASSERT_TRUE(field.has_clearance());
+  PointEvaluator whole(tape);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-2.5f, 2.5f), unit(-1.f, 1.f), share(0.f, 1.f);
+  int balls = 0, wide = 0, outside = 0, evaluated = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    uint32_t id = 0;
+    const float r = field.clearance(p, &id);
+    if (r < 0.f) {
+      ASSERT_EQ(r, -1.f);
+      ASSERT_LT(id, field.tape_count());
+      PointEvaluator cell(field.tape(id));
+      ASSERT_EQ(cell.eval(p), whole.eval(p));
+      ++evaluated;
+      continue;
+    }
+    ++balls;
+    wide += r > 0.1f;
+    outside += std::fabs(p.x) > 1.3f || std::fabs(p.y) > 1.3f || std::fabs(p.z) > 1.3f;
+    for (int k = 0; k < 24; ++k) {
+      // On the ball's boundary (a thousandth in), and inside it.
+      const vec3 d = normalize(vec3{unit(rng), unit(rng), unit(rng)});
+      const float at = k % 2 ? 0.999f * r : r * share(rng);
+      ASSERT_GT(whole.eval(p + d * at), o.skip_above) << "p " << p.x << " " << p.y << " " << p.z << " r " << r;
+    }
+  }
+  EXPECT_GT(balls, 2000);
+  EXPECT_GT(wide, 1000);  // (measured 2,400: most balls are wider than the finest cells)
+  EXPECT_GT(outside, 1000);
+  EXPECT_GT(evaluated, 50);
+  o.outside_free = false;
+  SpatialField closed(tape, spheres_region(), 3, o);
+  uint32_t id;
+  EXPECT_EQ(closed.clearance(vec3{2.f, 0.f, 0.f}, &id), 0.f);
+  EXPECT_GT(closed.clearance(vec3{1.2f, 1.2f, 1.2f}, &id), 0.f);  // inside, by its cell
+  EXPECT_LT(closed.clearance(vec3{1.2f, 1.2f, 1.2f}, &id), 0.1f);  // (0.1 from the region's corner)
+}
+
 // The batch probe the packet marcher uses (probe_inner_many) is probe_inner lane for lane:
 // the same exit floats, the same tape, and kNotServed exactly for the points outside the inner
 // grid (drawn past the region's faces, on them, and with directions along the axes).
@@ -348,6 +396,38 @@ TEST(Prune, OneMaterialIsIndexedWithoutTags) {
   // Three materials: the tags stay in the cells.
   RenderResult three = render_with(test::must_load(sphere_scene(300, 96, 54)), RenderOptions::Prune::On);
   EXPECT_EQ(three.stats.prune.full_size, compile(test::must_load(sphere_scene(300, 96, 54))).code.size());
+}
+
+// Camera rays start where their packets' cones stop (Worker::cone_starts): the same picture
+// as rays marched from the eye (free_space off), hits where they were, most rays started
+// past the eye; no cones without free space.
+TEST(Prune, ConeStartsChangeNoHit) {
+  Scene s = test::must_load(sphere_scene(300, 128, 72, true));
+  RenderOptions o;
+  o.prune = RenderOptions::Prune::On;
+  o.aovs = aov_bit(Aov::Reason) | aov_bit(Aov::Depth);
+  RenderResult cones = render(s, o);
+  o.free_space = false;
+  RenderResult plain = render(s, o);
+  ASSERT_TRUE(cones.stats.pruned);
+  EXPECT_GT(cones.stats.cone_rays, cones.stats.primary_rays / 2);
+  EXPECT_EQ(plain.stats.cone_rays, 0u);
+  double sum = 0;
+  for (size_t i = 0; i < cones.image.rgb.size(); ++i) sum += std::abs(cones.image.rgb[i] - plain.image.rgb[i]);
+  EXPECT_LT(sum / cones.image.rgb.size(), 0.05) << "mean difference in levels";
+  int changed = 0, hits = 0;
+  for (size_t i = 0; i < cones.aov.reason.size(); ++i) {
+    if (cones.aov.reason[i] != plain.aov.reason[i]) {
+      ++changed;
+      continue;
+    }
+    if (plain.aov.reason[i] == 0.f) {
+      ++hits;
+      ASSERT_NEAR(cones.aov.depth[i], plain.aov.depth[i], 4 * s.render.epsilon) << i;
+    }
+  }
+  EXPECT_LE(changed, 2);
+  EXPECT_GT(hits, 1000);
 }
 
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of

@@ -264,6 +264,7 @@ int run_render(const RenderCliOptions& o) {
     j["median_frame_seconds"] = median_seconds;
     j["jit_reused"] = reused;
     j["free_boxes"] = st.free_boxes;
+    j["cone_rays"] = st.cone_rays;
     j["primary_rays"] = st.primary_rays;
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;

@@ -96,6 +96,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
   }
   build_grid(b, inner_, region, options.top, options.block, bounded, 1.0, nullptr);
   inner_box_ = region;
+  if (dim_ == 3 && stats_.empty > 0) build_free_map(options.outside_free);
   stats_.cells = b.cells;
   stats_.tapes = tapes_.size();
   stats_.full_size = full.code.size();
@@ -624,6 +625,116 @@ void SpatialField::probe_inner_many(int n, const float* x, const float* y, const
       exit[k0 + k] = outside ? kNotServed : empty ? out : -1.f;
     }
   }
+}
+
+void SpatialField::build_free_map(bool outside_free) {
+  const Grid& g = inner_;
+  int top = 0;
+  while ((1u << top) < g.top_n) ++top;
+  // At most 32 blocks per axis: the map costs well under a millisecond to build.
+  map_shift_ = std::max(0, top - 5);
+  map_n_ = g.top_n >> map_shift_;
+  outside_free_ = outside_free;
+  const uint32_t n = map_n_, m = n + 2;  // padded by a block on every side: the outside
+  auto at = [m](uint32_t x, uint32_t y, uint32_t z) { return (size_t(z) * m + y) * m + x; };
+  std::vector<uint8_t> d(size_t(m) * m * m, outside_free ? 255 : 0);
+  for (uint32_t z = 1; z <= n; ++z)
+    for (uint32_t y = 1; y <= n; ++y) std::fill_n(d.data() + at(1, y, z), n, uint8_t{255});
+  // A block that holds a cell which is not empty (refined top cells: any of their entries).
+  for (uint32_t tz = 0; tz < g.top_n; ++tz)
+    for (uint32_t ty = 0; ty < g.top_n; ++ty)
+      for (uint32_t tx = 0; tx < g.top_n; ++tx) {
+        const uint32_t e = g.top[(size_t(tz) * g.top_n + ty) * g.top_n + tx];
+        bool held = !(e & kEmpty);
+        if (e & kBlockFlag) {
+          const uint32_t levels = (e >> kBlockLevelShift) & 7u;
+          const uint32_t* first = g.blocks.data() + (e & kBlockOffset);
+          held = std::any_of(first, first + (size_t(1) << (3 * levels)), [](uint32_t v) { return !(v & kEmpty); });
+        }
+        if (held) d[at((tx >> map_shift_) + 1, (ty >> map_shift_) + 1, (tz >> map_shift_) + 1)] = 0;
+      }
+  // The chessboard distance: two passes over the 26 neighbours, the 13 before each block and
+  // the 13 after it (exact for this metric).
+  int before[13], count = 0;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        if (dz < 0 || (dz == 0 && (dy < 0 || (dy == 0 && dx < 0))))
+          before[count++] = (dz * static_cast<int>(m) + dy) * static_cast<int>(m) + dx;
+  for (uint32_t z = 1; z <= n; ++z)
+    for (uint32_t y = 1; y <= n; ++y)
+      for (uint32_t x = 1; x <= n; ++x) {
+        const size_t i = at(x, y, z);
+        int v = d[i];
+        for (int o : before) v = std::min(v, d[i + o] + 1);
+        d[i] = static_cast<uint8_t>(std::min(v, 255));
+      }
+  for (uint32_t z = n; z >= 1; --z)
+    for (uint32_t y = n; y >= 1; --y)
+      for (uint32_t x = n; x >= 1; --x) {
+        const size_t i = at(x, y, z);
+        int v = d[i];
+        for (int o : before) v = std::min(v, d[i - o] + 1);
+        d[i] = static_cast<uint8_t>(std::min(v, 255));
+      }
+  free_map_.assign(size_t(n) * n * n, 0);
+  for (uint32_t z = 0; z < n; ++z)
+    for (uint32_t y = 0; y < n; ++y)
+      for (uint32_t x = 0; x < n; ++x) free_map_[(size_t(z) * n + y) * n + x] = d[at(x + 1, y + 1, z + 1)];
+}
+
+float SpatialField::clearance(vec3 p, uint32_t* tape) const {
+  const Grid& g = inner_;
+  float f[3] = {(p.x - g.lo.x) * g.scale.x, (p.y - g.lo.y) * g.scale.y, (p.z - g.lo.z) * g.scale.z};
+  bool in = true;
+  for (int a = 0; a < 3; ++a) in = in && f[a] >= 0.f && f[a] < g.fine_f;
+  // Outside: from q, the region's nearest point to p. Every point s of the region lies at
+  // least as far from p as from q, and at least |p - q| from p: |p - s|^2 >= |p - q|^2 +
+  // |q - s|^2 (the angle at q is obtuse).
+  float out2 = 0.f;
+  if (!in) {
+    if (!outside_free_ || !(f[0] == f[0] && f[1] == f[1] && f[2] == f[2])) return 0.f;
+    for (int a = 0; a < 3; ++a) {
+      const float q = std::clamp(f[a], 0.f, std::nextafter(g.fine_f, 0.f));
+      const float d = (f[a] - q) / g.scale[a];
+      out2 += d * d;
+      f[a] = q;
+    }
+  }
+  // The map: a block dm blocks from the nearest held one is that far from it, less one block,
+  // plus p's distance to its own block's faces (along the axis it is nearest, at least).
+  const int per_block = g.block + map_shift_;
+  const uint32_t b3[3] = {static_cast<uint32_t>(f[0]) >> per_block, static_cast<uint32_t>(f[1]) >> per_block,
+                          static_cast<uint32_t>(f[2]) >> per_block};
+  const int dm = free_map_[(size_t(b3[2]) * map_n_ + b3[1]) * map_n_ + b3[0]];
+  float r = 0.f;
+  if (dm > 0) {
+    const float side = static_cast<float>(1u << per_block);  // a block, in finest cells
+    r = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < 3; ++a) {
+      const float lo = static_cast<float>(b3[a]) * side;
+      const float inner = std::min(f[a] - lo, lo + side - f[a]);
+      r = std::min(r, (static_cast<float>(dm - 1) * side + inner) / g.scale[a]);
+    }
+  }
+  if (!in) return std::sqrt(out2 + r * r);
+  float ignored[3];
+  const uint32_t e = lookup(g, p.x, p.y, p.z, ignored);
+  if (e == kOutside) return std::max(r, 0.f);
+  if (!(e & kEmpty)) {
+    if (dm > 0) return std::max(r, 0.f);  // (not reached: such a cell's block is held)
+    *tape = leaves_[e & kLeafMask].tape;
+    return -1.f;
+  }
+  // p's empty cell: the ball within it.
+  const int shift = g.depth_max - static_cast<int>((e >> kDepthShift) & kDepthBits);
+  const float span = static_cast<float>(1u << shift);
+  float own = std::numeric_limits<float>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    const float lo = static_cast<float>((static_cast<uint32_t>(f[a]) >> shift) << shift);
+    own = std::min(own, std::min(f[a] - lo, lo + span - f[a]) / g.scale[a]);
+  }
+  return std::max({r, own, 0.f});
 }
 
 Bounds marching_region(const std::vector<vec3>& points) {

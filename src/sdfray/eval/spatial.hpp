@@ -52,6 +52,9 @@ struct SpatialOptions {
   // cap_floor above the hit threshold plus the normals' offset.
   float cap_per_side = 0.f;
   float cap_floor = 0.f;
+  // 3D: no point outside the region lies where the field may be at or below skip_above (the
+  // region holds the shape's bounds): clearance() then counts the space around it as free.
+  bool outside_free = false;
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
     if (dim == 2) {
@@ -123,6 +126,14 @@ class SpatialField {
     *exit = at_entry(inner_, e, f, inv, tape);
     return true;
   }
+  // 3D, with empty cells (skip_above): a distance r >= 0 from p such that the open ball of
+  // radius r around p holds no point of a cell where the field may be at or below
+  // skip_above (nor, without SpatialOptions::outside_free, any point outside the region):
+  // from how far p's block of top cells lies from the nearest such cell (a map of the free
+  // space, in blocks of top cells), and p's own empty cell. -1 when p's cell is not empty:
+  // *tape is then the tape to evaluate at p, whose value bounds the distance instead.
+  float clearance(vec3 p, uint32_t* tape) const;
+  bool has_clearance() const { return !free_map_.empty(); }
   // probe_inner for n points at once, in arrays (the packet marcher's rays): exit[k] as
   // probe_inner gives it, or kNotServed for a point outside the inner grid's region, and in
   // cell[k] the point's grid entry (cell_tape gives the tape to evaluate, for the points
@@ -241,6 +252,15 @@ class SpatialField {
   // another grid serves (its cells here are not built), or null.
   void build_grid(Builder& b, Grid& g, const Bounds& region, int top, int block, const SpatialOptions& options,
                   double share, const Bounds* served);
+
+  // The map of free space (clearance()): per block of 2^map_shift_ top cells per axis, the
+  // chessboard distance in blocks to the nearest block with a cell that is not empty (0 for
+  // such a block; 255 at most), over map_n_^3 blocks.
+  void build_free_map(bool outside_free);
+  std::vector<uint8_t> free_map_;
+  int map_shift_ = 0;
+  uint32_t map_n_ = 0;
+  bool outside_free_ = false;
 
   int dim_;
   float skip_nudge_;

@@ -80,6 +80,9 @@ struct RenderStats {
   bool jit_reused = false;  // the code compiled for the same tape by an earlier render
   double jit_seconds = 0;
   int free_boxes = 0;  // the view's free boxes the marcher ended rays in (RenderOptions::free_space)
+  // Camera rays that started past the eye, where the cones of their packets stopped
+  // (RenderOptions::free_space, with a spatial index of a finite shape).
+  uint64_t cone_rays = 0;
   std::string jit_missing;
 };
 
