@@ -850,7 +850,7 @@ struct Worker {
   // more than its radius c t. The whole packet's cone first, then from where it stopped
   // those of the rays of nearby pixels (4 x 4 of a row of `row`), narrower; a ray starts
   // where its group's stopped. On molecule.json the camera rays' crossings of empty cells
-  // went from 8.3 M to 3.5 M, and the rounds of the packets from 11 M to 6.
+  // went from 6.0 M to 2.5 M, and their packets' rounds from 9.4 M to 4.5 M.
   void cone_starts(int n, const vec3* dir, int row, const float* tmax, float* start) {
     const RenderSettings& s = scene.render;
     const SpatialField& sp = *batch.spatial();
