@@ -1011,23 +1011,39 @@ struct Worker {
       const Material& m = material(mat[i].id);
       intensity[i] = vec3(scene.ambient * m.ambient * occlusion[i]);
     }
+    // The hits' points and normals by component, for the lights' loops (which vectorise:
+    // the arithmetic of length, dot and the scaling by 1 / dist, in the same order).
+    alignas(64) float hpx[L], hpy[L], hpz[L], hnx[L], hny[L], hnz[L];
+    for (int k = 0; k < nh; ++k) {
+      const int i = hits[k];
+      hpx[k] = p[i].x, hpy[k] = p[i].y, hpz[k] = p[i].z;
+      hnx[k] = nrm[i].x, hny[k] = nrm[i].y, hnz[k] = nrm[i].z;
+    }
     for (const Light& light : lights) {
       vec3 so[L], sd[L];
       float stmax[L], ndotl[L];
       int lit[L], nl = 0;
+      alignas(64) float lx[L], ly[L], lz[L], ldist[L], ldiff[L];
+      if (light.directional) {
+        const vec3 l = -light.position;
+        for (int k = 0; k < nh; ++k) lx[k] = l.x, ly[k] = l.y, lz[k] = l.z, ldist[k] = s.max_distance;
+      } else {
+        const float qx = light.position.x, qy = light.position.y, qz = light.position.z;
+        for (int k = 0; k < nh; ++k) {
+          const float dx = qx - hpx[k], dy = qy - hpy[k], dz = qz - hpz[k];
+          const float dist = std::sqrt(std::fma(dx, dx, std::fma(dy, dy, dz * dz)));  // length(ld)
+          const float inv = 1.f / dist;
+          lx[k] = dx * inv, ly[k] = dy * inv, lz[k] = dz * inv, ldist[k] = dist;
+        }
+      }
+      for (int k = 0; k < nh; ++k) {
+        const float d = std::fma(hnx[k], lx[k], std::fma(hny[k], ly[k], hnz[k] * lz[k]));  // dot(nrm, l)
+        ldiff[k] = d < 0.f ? 0.f : (1.f < d ? 1.f : d);  // std::clamp(d, 0, 1)
+      }
       for (int k = 0; k < nh; ++k) {
         int i = hits[k];
-        vec3 l;
-        float dist;
-        if (light.directional) {
-          l = -light.position;
-          dist = s.max_distance;
-        } else {
-          vec3 ld = light.position - p[i];
-          dist = length(ld);
-          l = ld * (1.f / dist);
-        }
-        float diff = std::clamp(dot(nrm[i], l), 0.f, 1.f);
+        const vec3 l{lx[k], ly[k], lz[k]};
+        const float dist = ldist[k], diff = ldiff[k];
         if (!(diff > 0.f)) continue;
         ndotl[nl] = diff;
         so[nl] = p[i] + nrm[i] * s.shadow_push;
@@ -1071,7 +1087,11 @@ struct Worker {
     for (int k = 0; k < nh; ++k) {
       int i = hits[k];
       const Material& m = material(mat[i].id);
-      const float footprint = hit[i].t * pixel_angle / std::max(std::fabs(dot(nrm[i], dir[i])), 0.05f);
+      // (Only textures read the footprint.)
+      const bool textured = m.texture.kind != TextureKind::None ||
+                            (mat[i].weight > 0.f && material(mat[i].other).texture.kind != TextureKind::None);
+      const float footprint =
+          textured ? hit[i].t * pixel_angle / std::max(std::fabs(dot(nrm[i], dir[i])), 0.05f) : 0.f;
       vec3 base = m.color * material_texture(m, images[index(mat[i].id)], p[i], nrm[i], footprint);
       if (mat[i].weight > 0.f) {
         const Material& o2 = material(mat[i].other);
