@@ -428,6 +428,13 @@ TEST(Prune, ConeStartsChangeNoHit) {
   }
   EXPECT_LE(changed, 2);
   EXPECT_GT(hits, 1000);
+  // The same bytes for any number of threads.
+  o.free_space = true;
+  o.threads = 1;
+  const RenderResult one = render(s, o);
+  o.threads = 3;
+  EXPECT_EQ(one.image.rgb, render(s, o).image.rgb);
+  EXPECT_EQ(one.image.rgb, cones.image.rgb);
 }
 
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
