@@ -893,8 +893,10 @@ struct Worker {
         int left = 0;
         for (int j = 0; j < nl; ++j) {
           const int g = live[j];
-          // (Shortened for the rounding of the axis points and of the clearances.)
-          const float r = reach[g] * 0.999f;
+          // (Shortened for the rounding of the clearances, and of the axis point: a few ulps
+          // of its largest coordinate.)
+          const vec3 q = eye + axis[g] * t[g];
+          const float r = reach[g] * 0.999f - 4e-7f * (std::max({std::fabs(q.x), std::fabs(q.y), std::fabs(q.z)}) + t[g]);
           if (!(r > c[g] * t[g])) continue;
           const float next = (t[g] + r) / (1.f + c[g]);
           if (!(next > t[g] * (1.f + 1e-5f))) continue;
@@ -1513,7 +1515,10 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   if (spatial && cull)
     for (auto& w : workers) {
       w->batch.set_cull(&*cull);
-      w->cones = spatial->has_clearance() && !scene.clip && opts.free_space;
+      // (Rays a cone takes to their end are never evaluated: the steps and f layers would
+      // tell, so with those asked for, rays march from the eye.)
+      w->cones = spatial->has_clearance() && !scene.clip && opts.free_space &&
+                 !(aov && (aov->has(Aov::Steps) || aov->has(Aov::F)));
     }
   // Without an index (whose empty cells and shape's box serve the same end), the boxes of the
   // view where the field lies above epsilon, where a ray whose end lies in the same box ends
