@@ -289,6 +289,44 @@ TEST(Conformance, AwkwardInputsEveryEvaluator) {
   }
 }
 
+// A smooth minimum whose blend k is a constant (as every scene's are): the batch evaluators
+// take a shorter path for k > 0, which must give the point evaluator's floats, NaN where it
+// gives NaN. Every awkward pair (a, b), for blends from the least subnormal to infinity, and
+// k <= 0 and NaN (the general path).
+TEST(Conformance, SmoothMinOfAConstantBlend) {
+  const std::vector<float> awk = awkward_values();
+  const float tiny = std::numeric_limits<float>::denorm_min();
+  int compared = 0;
+  for (float k : {tiny, 1e-30f, 0.026f, 1.f, 3.f, 1e30f, kInf, 0.f, -0.f, -1.f, kNaN}) {
+    Tape t;
+    t.code = {{Op::VarX}, {Op::VarY}, {Op::Const, 0, 0, 0, k}, {Op::SmoothMin, 0, 1, 2, 0.f}};
+    PointEvaluator point(t);
+    BatchEvaluator batch(t);
+    TapeRunner runner;
+    std::vector<std::array<float, 2>> pairs;
+    for (float a : awk)
+      for (float b : awk) pairs.push_back({a, b});
+    for (size_t start = 0; start < pairs.size(); start += 16) {
+      const int n = static_cast<int>(std::min<size_t>(16, pairs.size() - start));
+      float x[16] = {}, y[16] = {}, z[16] = {}, out[16], run_out[16], small_out[16];
+      for (int i = 0; i < n; ++i) x[i] = pairs[start + i][0], y[i] = pairs[start + i][1];
+      batch.eval(x, y, z, n, out);
+      runner.eval(t, x, y, z, n, run_out);
+      for (int s = 0; s < n; s += 5) runner.eval(t, x + s, y + s, z + s, std::min(5, n - s), small_out + s);
+      for (int i = 0; i < n; ++i) {
+        const float ref = point.eval(x[i], y[i], 0.f);
+        EXPECT_TRUE(same(ref, smooth_min(x[i], y[i], k)));
+        const bool ok = same(ref, out[i]) && same(ref, run_out[i]) && same(ref, small_out[i]);
+        EXPECT_TRUE(ok) << "smooth-min(" << show(x[i]) << ", " << show(y[i]) << ", " << show(k) << "): point "
+                        << show(ref) << ", batch " << show(out[i]) << ", runner " << show(run_out[i]) << " / "
+                        << show(small_out[i]);
+        compared += ok;
+      }
+    }
+  }
+  EXPECT_EQ(compared, 11 * static_cast<int>(awk.size() * awk.size()));
+}
+
 TEST(Conformance, RandomInputsEveryEvaluator) {
   std::mt19937 rng(seed(1234));
   for (Op op : kAllOps) {

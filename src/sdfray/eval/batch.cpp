@@ -60,6 +60,17 @@ inline float pick(bool m, float x, float y) {
   return std::bit_cast<float>((std::bit_cast<uint32_t>(x) & mask) | (std::bit_cast<uint32_t>(y) & ~mask));
 }  // lanes per SIMD block: one AVX-512 register of floats
 
+// smooth_min(a, b, k) for a constant k > 0, without the general path's test of k and its
+// NaN tests at each max and min (a third of the vector instructions): the same floats, and NaN
+// (the quiet one) wherever a - b is NaN, as smooth_min's NaN-propagating max and min give it
+// (`0 > e ? 0 : e` is a maximum that keeps a NaN e).
+inline float smooth_min_positive(float a, float b, float k) {
+  const float e = k - std::fabs(a - b);
+  const float h = (0.f > e ? 0.f : e) / k;
+  const float r = std::fma(-(h * h * k), 0.25f, b < a ? b : a);
+  return r != r ? kNaN : r;
+}
+
 // Runs instructions `prog[0..count)` of `code` over `blocks` blocks of 16 lanes, each
 // instruction's lanes in `base + index * kLanes`. The lanes past the caller's count hold copies
 // of lane 0, so every loop has a fixed trip count and no remainder. `FillConsts`: a tape seen
@@ -143,7 +154,14 @@ void run_blocks(const Instr* __restrict code, const uint32_t* prog, size_t count
       case Op::LessEqual: SDFRAY_LANES(a[i] <= b[i] ? 1.f : 0.f) break;
       case Op::Equal: SDFRAY_LANES(a[i] == b[i] ? 1.f : 0.f) break;
       case Op::Select: SDFRAY_LANES(pick(a[i] != 0.f, b[i], c[i])) break;
-      case Op::SmoothMin: SDFRAY_LANES(smooth_min(a[i], b[i], c[i])) break;
+      case Op::SmoothMin:
+        if (code[in.c].op == Op::Const && code[in.c].imm > 0.f) {
+          const float k = code[in.c].imm;
+          SDFRAY_LANES(smooth_min_positive(a[i], b[i], k))
+        } else {
+          SDFRAY_LANES(smooth_min(a[i], b[i], c[i]))
+        }
+        break;
       case Op::Material: SDFRAY_LANES(a[i]) break;
       case Op::MulAdd: SDFRAY_LANES(std::fma(a[i], b[i], c[i])) break;
       case Op::AddImm: {
