@@ -670,6 +670,97 @@ Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre) 
   return gen.b.finish(acc.id, 3);
 }
 
+// The cells' chains of unions of spheres (eval/batch.hpp, run_chain): the cell tapes of a
+// chain of smooth unions and of one of mins, specialised over boxes along it, capped and not,
+// are chains, and run_chain (its AVX code and its portable loops) gives TapeRunner's and the
+// point evaluator's floats at points in and around each box and at awkward points, for every
+// number of lanes up to 40. Tapes of other shapes are not chains.
+TEST(Conformance, SphereChainsRunAsTheirTapes) {
+  std::mt19937 rng(seed(17));
+  const std::vector<float> awk = awkward_values();
+  int chains = 0, compared = 0, spheres = 0;
+  for (int smooth = 0; smooth < 2; ++smooth) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    std::vector<vec3> centre;
+    const Tape t = values_only(sphere_chain(gen, 60, smooth != 0, &centre));
+    IntervalEvaluator iv(t);
+    TapeRunner runner;
+    for (int trial = 0; trial < 60; ++trial) {
+      const vec3 c = centre[static_cast<size_t>(gen.pick(static_cast<int>(centre.size())))];
+      const float half = gen.u(0.005f, 0.2f);
+      const Interval bx{c.x - half, c.x + half, false}, by{c.y - half, c.y + half, false},
+          bz{c.z - half, c.z + half, false};
+      iv.eval(bx, by, bz);
+      Tape cell;
+      iv.specialise(&cell, trial % 3 == 0 ? IntervalEvaluator::kNoCap : std::max(0.25f * half, 0.01f));
+      std::vector<uint32_t> idx = {7};  // (appended to)
+      const SphereChain ch = sdfray::sphere_chain(cell, &idx);
+      ASSERT_NE(ch.join, SphereChain::kNone) << cell.to_text();
+      EXPECT_EQ(ch.first, 1u);
+      EXPECT_EQ(ch.join, cell.count(Op::SmoothMin) > 0 ? SphereChain::kSmooth : SphereChain::kMin);
+      ++chains;
+      spheres += ch.count;
+      float x[40], y[40], z[40], run_out[40], avx[40], portable[40];
+      for (int i = 0; i < 40; ++i) {
+        x[i] = gen.u(bx.lo, bx.hi), y[i] = gen.u(by.lo, by.hi), z[i] = gen.u(bz.lo, bz.hi);
+        if (i % 7 == 3) x[i] = awk[static_cast<size_t>(gen.pick(static_cast<int>(awk.size())))];
+      }
+      for (int n : {1, 3, 8, 9, 16, 17, 40}) {
+        runner.eval(cell, x, y, z, n, run_out);
+        std::fill(avx, avx + 40, -7.f);
+        std::fill(portable, portable + 40, -7.f);
+        run_chain(cell, ch, idx.data(), x, y, z, n, avx);
+        run_chain(cell, ch, idx.data(), x, y, z, n, portable, true);
+        PointEvaluator part(cell);
+        for (int i = 0; i < n; ++i) {
+          const float p = part.eval(x[i], y[i], z[i]);
+          const bool ok = same(p, run_out[i]) && same(p, avx[i]) && same(p, portable[i]);
+          EXPECT_TRUE(ok) << "at (" << show(x[i]) << ", " << show(y[i]) << ", " << show(z[i]) << "): point "
+                          << show(p) << ", runner " << show(run_out[i]) << ", chain " << show(avx[i]) << " / "
+                          << show(portable[i]) << "\n" << cell.to_text();
+          compared += ok;
+        }
+        // Lanes past n are not written.
+        EXPECT_EQ(avx[n < 40 ? n : 39], n < 40 ? -7.f : avx[39]);
+        EXPECT_EQ(portable[n < 40 ? n : 39], n < 40 ? -7.f : portable[39]);
+      }
+    }
+  }
+  EXPECT_EQ(chains, 120);
+  EXPECT_GT(spheres, 120 * 4);  // most cells keep several spheres
+  EXPECT_EQ(compared, 120 * (1 + 3 + 8 + 9 + 16 + 17 + 40));
+  // Not chains: a join with the running value second, blends of two sizes, min and smooth
+  // minimums mixed, another op, a dist3 used twice; the index list is left as it was.
+  auto tape_of = [](std::vector<Instr> code) {
+    Tape t;
+    t.code = std::move(code);
+    return t;
+  };
+  const Instr s0 = dist3_instr(0.f, 0.f, 0.f, -1.f), s1 = dist3_instr(1.f, 0.f, 0.f, -1.f),
+              s2 = dist3_instr(0.f, 1.f, 0.f, -1.f);
+  const Tape swapped = tape_of({s0, s1, {Op::Min, 1, 0, 0, 0.f}});
+  const Tape two_k = tape_of({s0, s1, {Op::Const, 0, 0, 0, 0.5f}, {Op::SmoothMin, 0, 1, 2, 0.f}, s2,
+                              {Op::Const, 0, 0, 0, 0.25f}, {Op::SmoothMin, 3, 4, 5, 0.f}});
+  const Tape mixed = tape_of({s0, s1, {Op::Min, 0, 1, 0, 0.f}, s2, {Op::Const, 0, 0, 0, 0.5f},
+                              {Op::SmoothMin, 2, 3, 4, 0.f}});
+  const Tape other = tape_of({s0, s1, {Op::Max, 0, 1, 0, 0.f}});
+  const Tape twice = tape_of({s0, s1, {Op::Min, 0, 1, 0, 0.f}, {Op::Min, 2, 1, 0, 0.f}});
+  const Tape zero_k = tape_of({s0, s1, {Op::Const, 0, 0, 0, 0.f}, {Op::SmoothMin, 0, 1, 2, 0.f}});
+  for (const Tape* bad : {&swapped, &two_k, &mixed, &other, &twice, &zero_k}) {
+    std::vector<uint32_t> idx = {7};
+    EXPECT_EQ(sdfray::sphere_chain(*bad, &idx).join, SphereChain::kNone) << bad->to_text();
+    EXPECT_EQ(idx, std::vector<uint32_t>{7});
+  }
+  // One sphere, capped: a chain of one.
+  std::vector<uint32_t> idx;
+  const SphereChain one = sdfray::sphere_chain(tape_of({s1, {Op::Const, 0, 0, 0, 0.125f}, {Op::Min, 0, 1, 0, 0.f}}), &idx);
+  EXPECT_EQ(one.join, SphereChain::kMin);
+  EXPECT_EQ(one.count, 1u);
+  EXPECT_TRUE(one.capped);
+  EXPECT_EQ(one.cap, 0.125f);
+}
+
 TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
   std::mt19937 rng(seed(11));
   TapeBuilder b;

@@ -6,6 +6,10 @@
 #include <cstdlib>
 #include <limits>
 
+#if defined(__AVX2__) && defined(__FMA__)
+#include <immintrin.h>
+#endif
+
 #include "sdfray/eval/jit.hpp"
 #include "sdfray/math/scalar.hpp"
 
@@ -366,6 +370,189 @@ extern "C" void sdfray_lanes16(uint32_t op, const float* a, const float* b, floa
     default:
       for (int i = 0; i < n; ++i) o[i] = kNaN;
       break;
+  }
+}
+
+SphereChain sphere_chain(const Tape& tape, std::vector<uint32_t>* dist3) {
+  // (Then every value is used once at most: each join reads the running value, which only the
+  // join just before it wrote, and the dist3 just before it, which nothing else reads.)
+  const auto& code = tape.code;
+  const size_t n = code.size(), base = dist3->size();
+  SphereChain c;
+  auto fail = [&] {
+    dist3->resize(base);
+    return SphereChain{};
+  };
+  uint32_t acc = UINT32_MAX, pending = UINT32_MAX;  // the running value; a dist3 not yet joined
+  for (uint32_t i = 0; i < n; ++i) {
+    const Instr& in = code[i];
+    switch (in.op) {
+      case Op::Const:
+        break;
+      case Op::Dist3:
+        if (pending != UINT32_MAX) return fail();
+        (acc == UINT32_MAX ? acc : pending) = i;
+        dist3->push_back(i);
+        break;
+      case Op::Min:
+      case Op::SmoothMin: {
+        const bool smooth = in.op == Op::SmoothMin;
+        if (pending == UINT32_MAX) {
+          // The cap: min(acc, constant), last.
+          if (smooth || i + 1 != n || in.a != acc || code[in.b].op != Op::Const) return fail();
+          c.capped = true;
+          c.cap = code[in.b].imm;
+        } else {
+          if (in.a != acc || in.b != pending) return fail();
+          const SphereChain::Join j = smooth ? SphereChain::kSmooth : SphereChain::kMin;
+          if (c.join != SphereChain::kNone && c.join != j) return fail();
+          if (smooth) {
+            const Instr& k = code[in.c];
+            if (!(k.op == Op::Const && k.imm > 0.f) || (c.join == j && !(k.imm == c.k))) return fail();
+            c.k = k.imm;
+          }
+          c.join = j;
+        }
+        acc = i, pending = UINT32_MAX;
+        break;
+      }
+      default:
+        return fail();
+    }
+  }
+  if (n == 0 || acc != n - 1 || pending != UINT32_MAX) return fail();
+  if (c.join == SphereChain::kNone) c.join = SphereChain::kMin;  // one sphere (and its cap)
+  c.first = static_cast<uint32_t>(base);
+  c.count = static_cast<uint32_t>(dist3->size() - base);
+  return c;
+}
+
+namespace {
+// The generic form: blocks of B lanes (8, or 16 for more points), each step's loop written as
+// run_blocks' are, the running value moving between two arrays (in place, GCC left the smooth
+// minimum's loop scalar).
+template <int B>
+void chain_lanes(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* __restrict x,
+                 const float* __restrict y, const float* __restrict z, int blocks, int count, float* out) {
+  constexpr int L = BatchEvaluator::kLanes;
+  const int n = blocks * B;
+  alignas(64) float d[L], va[L], vb[L];
+  float* __restrict acc = va;
+  float* __restrict next = vb;
+  auto dist = [&](const Instr& in, float* __restrict o) {
+    const float ox = offset_of(in, 0), oy = offset_of(in, 1), oz = offset_of(in, 2), r = in.imm;
+    for (int blk = 0; blk < n; blk += B)
+      for (int i = blk; i < blk + B; ++i) {
+        const float dx = x[i] + ox, dy = y[i] + oy, dz = z[i] + oz;
+        o[i] = std::sqrt(std::fma(dx, dx, std::fma(dy, dy, dz * dz))) + r;
+      }
+  };
+#define SDFRAY_LANES(expr)             \
+  for (int blk = 0; blk < n; blk += B) \
+    for (int i = blk; i < blk + B; ++i) next[i] = (expr);
+  auto join = [&](const float* __restrict v) {
+    if (c.join == SphereChain::kSmooth) {
+      const float k = c.k;
+      SDFRAY_LANES(smooth_min_positive(acc[i], v[i], k))
+    } else {
+      SDFRAY_LANES(pick((acc[i] != acc[i]) | (v[i] != v[i]), kNaN, pick(v[i] < acc[i], v[i], acc[i])))
+    }
+    std::swap(acc, next);
+  };
+  dist(tape.code[dist3[c.first]], acc);
+  for (uint32_t j = 1; j < c.count; ++j) dist(tape.code[dist3[c.first + j]], d), join(d);
+  if (c.capped) {
+    const float cap = c.cap;
+    SDFRAY_LANES(pick((acc[i] != acc[i]) | (cap != cap), kNaN, pick(cap < acc[i], cap, acc[i])))
+    std::swap(acc, next);
+  }
+#undef SDFRAY_LANES
+  for (int i = 0; i < count; ++i) out[i] = acc[i];
+}
+
+#if defined(__AVX2__) && defined(__FMA__)
+// The same in AVX registers (GCC left chain_lanes<8>'s smooth minimums scalar), eight lanes
+// at a time and two blocks of them interleaved, read and written in place (a partial block
+// by masks: copies into padded arrays took a third of the time). The same operations, so the
+// same floats.
+inline __m256 dist8(const Instr& in, __m256 x, __m256 y, __m256 z) {
+  const __m256 dx = _mm256_add_ps(x, _mm256_set1_ps(offset_of(in, 0))),
+               dy = _mm256_add_ps(y, _mm256_set1_ps(offset_of(in, 1))),
+               dz = _mm256_add_ps(z, _mm256_set1_ps(offset_of(in, 2)));
+  const __m256 q = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+  return _mm256_add_ps(_mm256_sqrt_ps(q), _mm256_set1_ps(in.imm));
+}
+// pick((a != a) | (b != b), NaN, pick(b < a, b, a)): run_blocks' min.
+inline __m256 min8(__m256 a, __m256 b) {
+  const __m256 m = _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
+  return _mm256_blendv_ps(m, _mm256_set1_ps(kNaN), _mm256_cmp_ps(a, b, _CMP_UNORD_Q));
+}
+// smooth_min_positive(a, b, k).
+inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
+  const __m256 sign = _mm256_set1_ps(-0.f), zero = _mm256_setzero_ps();
+  const __m256 e = _mm256_sub_ps(k, _mm256_andnot_ps(sign, _mm256_sub_ps(a, b)));
+  const __m256 g = _mm256_blendv_ps(e, zero, _mm256_cmp_ps(zero, e, _CMP_GT_OQ));  // 0 > e ? 0 : e
+  const __m256 h = _mm256_div_ps(g, k);
+  const __m256 m = _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
+  const __m256 r = _mm256_fmadd_ps(_mm256_xor_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), sign), _mm256_set1_ps(0.25f), m);
+  return _mm256_blendv_ps(r, _mm256_set1_ps(kNaN), _mm256_cmp_ps(r, r, _CMP_UNORD_Q));
+}
+template <bool kSmoothJoin>
+void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
+               const float* z, int n, float* out) {
+  const Instr* code = tape.code.data();
+  const uint32_t* idx = dist3 + c.first;
+  const __m256 k = _mm256_set1_ps(c.k);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  auto mask = [&](int from) { return _mm256_cmpgt_epi32(_mm256_set1_epi32(n - from), lane); };
+  auto load = [&](const float* p, int from) {
+    return from + 8 <= n ? _mm256_loadu_ps(p + from) : _mm256_maskload_ps(p + from, mask(from));
+  };
+  auto store = [&](int from, __m256 v) {
+    if (from + 8 <= n) _mm256_storeu_ps(out + from, v);
+    else _mm256_maskstore_ps(out + from, mask(from), v);
+  };
+  for (int o0 = 0; o0 < n; o0 += 16) {
+    const int o1 = o0 + 8;
+    const bool two = o1 < n;
+    const __m256 x0 = load(x, o0), y0 = load(y, o0), z0 = load(z, o0);
+    const __m256 x1 = two ? load(x, o1) : x0, y1 = two ? load(y, o1) : y0, z1 = two ? load(z, o1) : z0;
+    __m256 a0 = dist8(code[idx[0]], x0, y0, z0), a1 = dist8(code[idx[0]], x1, y1, z1);
+    for (uint32_t j = 1; j < c.count; ++j) {
+      const Instr& in = code[idx[j]];
+      const __m256 d0 = dist8(in, x0, y0, z0), d1 = dist8(in, x1, y1, z1);
+      if constexpr (kSmoothJoin) a0 = smooth8(a0, d0, k), a1 = smooth8(a1, d1, k);
+      else a0 = min8(a0, d0), a1 = min8(a1, d1);
+    }
+    if (c.capped) {
+      const __m256 cap = _mm256_set1_ps(c.cap);
+      a0 = min8(a0, cap), a1 = min8(a1, cap);
+    }
+    store(o0, a0);
+    if (two) store(o1, a1);
+  }
+}
+#endif
+}  // namespace
+
+void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3, const float* x, const float* y,
+               const float* z, int n, float* out, bool portable) {
+  if (n <= 0 || chain.join == SphereChain::kNone) return;
+#if defined(__AVX2__) && defined(__FMA__)
+  if (!portable) {
+    if (chain.join == SphereChain::kSmooth) chain_avx<true>(tape, chain, dist3, x, y, z, n, out);
+    else chain_avx<false>(tape, chain, dist3, x, y, z, n, out);
+    return;
+  }
+#endif
+  constexpr int L = BatchEvaluator::kLanes;
+  alignas(64) float px[L], py[L], pz[L];
+  if (n <= 8) {
+    const int blocks = pad_inputs<8>(x, y, z, n, px, py, pz);
+    chain_lanes<8>(tape, chain, dist3, px, py, pz, blocks, n, out);
+  } else {
+    const int blocks = pad_inputs(x, y, z, n, px, py, pz);
+    chain_lanes<kBlock>(tape, chain, dist3, px, py, pz, blocks, n, out);
   }
 }
 

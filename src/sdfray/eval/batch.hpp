@@ -80,4 +80,28 @@ class TapeRunner {
   std::vector<MaterialSample> mats_;
 };
 
+// A tape that is a chain of unions of spheres: the first sphere's distance (dist3), then each
+// next one joined to what came before by min, or each by a smooth minimum of one constant
+// blend k > 0, and perhaps a final min with a constant (a pruned cell's cap). The cells of
+// sphere clouds (molecule.json's, the random spheres of bench/) are such tapes: every
+// instruction a dist3, a constant, or a join of the running value (first) and the dist3 just
+// before it, the last perhaps a min of the running value and a constant.
+struct SphereChain {
+  enum Join : uint8_t { kNone, kMin, kSmooth };
+  Join join = kNone;  // kNone: not a chain
+  bool capped = false;
+  float k = 0.f, cap = 0.f;  // the blend (kSmooth), the final min's constant (capped)
+  uint32_t first = 0, count = 0;  // the dist3s' instruction indices, in the caller's array
+};
+// The tape as a chain, its dist3s' indices appended to *dist3 (a chain of kNone, *dist3 as it
+// was, when it is not one).
+SphereChain sphere_chain(const Tape& tape, std::vector<uint32_t>* dist3);
+// The chain's value at n points (n <= BatchEvaluator::kLanes), the tape's floats bit for bit:
+// the running value stays in registers from sphere to sphere, where TapeRunner stores and
+// loads every instruction's lanes (molecule.json's cells in half the instructions).
+// `portable`: the loops that builds without AVX2 and FMA run, instead of the AVX code (for
+// tests).
+void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3, const float* x, const float* y,
+               const float* z, int n, float* out, bool portable = false);
+
 }  // namespace sdfray

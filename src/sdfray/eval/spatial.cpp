@@ -126,6 +126,10 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     strip(0);
     for (std::thread& th : pool) th.join();
   }
+  // The cells' tapes that are chains of unions of spheres (eval/batch.hpp; the whole tape,
+  // id 0, has an evaluator of its own). On molecule.json, 2 ms for its 11,932 tapes.
+  chains_.assign(tapes_.size(), SphereChain{});
+  for (size_t t = 1; t < tapes_.size(); ++t) chains_[t] = sphere_chain(value_tape(static_cast<uint32_t>(t)), &chain_dist3_);
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 

@@ -16,6 +16,7 @@
 #include <limits>
 #include <vector>
 
+#include "sdfray/eval/batch.hpp"
 #include "sdfray/ir/tape.hpp"
 #include "sdfray/math/bounds.hpp"
 #include "sdfray/math/vec.hpp"
@@ -152,6 +153,11 @@ class SpatialField {
   const Tape& tape(uint32_t id) const { return tapes_[id]; }
   // The same tape without its material tags (values_only), for evaluating values alone.
   const Tape& value_tape(uint32_t id) const { return value_tapes_.empty() ? tapes_[id] : value_tapes_[id]; }
+  // value_tape(id) as a chain of unions of spheres (eval/batch.hpp: run_chain), or null.
+  const SphereChain* chain(uint32_t id) const {
+    return chains_[id].join != SphereChain::kNone ? &chains_[id] : nullptr;
+  }
+  const uint32_t* chain_dist3() const { return chain_dist3_.data(); }
   // The cap a tape ends in (SpatialOptions::cap_per_side), or infinity: a value equal to it
   // is a lower bound, not the field.
   float tape_cap(uint32_t id) const { return caps_[id]; }
@@ -271,6 +277,8 @@ class SpatialField {
   std::vector<Tape> tapes_;
   std::vector<Tape> value_tapes_;  // tapes_ without material tags (empty when the whole tape has none)
   std::vector<float> caps_;  // per tape: its cap, or infinity
+  std::vector<SphereChain> chains_;  // per tape: its chain (kNone: not one)
+  std::vector<uint32_t> chain_dist3_;
   SpatialStats stats_;
 };
 
