@@ -1450,7 +1450,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
           // a sphere in two instructions (dist3, min), leaves of 64 ran 10,000 spheres in 2.5 G
           // instructions (192: 3.6 G), 100 spheres in 0.77 G (96 and more: 1.0 G, the tape
           // hardly split), molecule.json within 3 % of the best.
-          so.cap_per_side = getenv("CAP") ? atof(getenv("CAP")) : 0.25f;
+          so.cap_per_side = 0.25f;
           so.leaf_size = 64;
           // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon +
           // L h, L the field's Lipschitz bound, 1 / relaxation under "auto").
