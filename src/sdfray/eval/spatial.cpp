@@ -127,9 +127,29 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
     for (std::thread& th : pool) th.join();
   }
   // The cells' tapes that are chains of unions of spheres (eval/batch.hpp; the whole tape,
-  // id 0, has an evaluator of its own). On molecule.json, 2 ms for its 11,932 tapes.
-  chains_.assign(tapes_.size(), SphereChain{});
-  for (size_t t = 1; t < tapes_.size(); ++t) chains_[t] = sphere_chain(value_tape(static_cast<uint32_t>(t)), &chain_dist3_);
+  // id 0, has an evaluator of its own), on the threads, each its part of the tapes into a
+  // list of dist3s of its own, joined after (molecule.json's 11,932 tapes took 2.7 ms on one).
+  {
+    const size_t count = tapes_.size();
+    chains_.assign(count, SphereChain{});
+    const int parts = std::max(1, std::min<int>(options.threads, static_cast<int>(count / 1024) + 1));
+    std::vector<std::vector<uint32_t>> lists(static_cast<size_t>(parts));
+    auto find = [&](int part) {
+      for (size_t t = std::max<size_t>(1, count * part / parts); t < count * (part + 1) / parts; ++t)
+        chains_[t] = sphere_chain(value_tape(static_cast<uint32_t>(t)), &lists[part]);
+    };
+    std::vector<std::thread> pool;
+    for (int k = 1; k < parts; ++k) pool.emplace_back(find, k);
+    find(0);
+    for (std::thread& th : pool) th.join();
+    chain_dist3_ = std::move(lists[0]);
+    for (int part = 1; part < parts; ++part) {
+      const uint32_t base = static_cast<uint32_t>(chain_dist3_.size());
+      for (size_t t = count * part / parts; t < count * (part + 1) / parts; ++t)
+        if (chains_[t].join != SphereChain::kNone) chains_[t].first += base;
+      chain_dist3_.insert(chain_dist3_.end(), lists[part].begin(), lists[part].end());
+    }
+  }
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
