@@ -382,6 +382,9 @@ TEST(Prune, OneMaterialIsIndexedWithoutTags) {
   ASSERT_TRUE(pruned.stats.pruned);
   EXPECT_EQ(pruned.stats.prune.full_size, values_only(tape).code.size());
   EXPECT_LT(pruned.stats.prune.full_size, tape.code.size());
+  // Away from the box the cells are chains of unions of spheres (run_chain): most of them.
+  EXPECT_GT(pruned.stats.prune.chains * 2, pruned.stats.prune.tapes);
+  EXPECT_LT(pruned.stats.prune.chains, pruned.stats.prune.tapes);
   double sum = 0;
   for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
   EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";

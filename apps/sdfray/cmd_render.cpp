@@ -280,7 +280,8 @@ int run_render(const RenderCliOptions& o) {
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},
                     {"build_seconds", st.prune.seconds},
                     {"method", st.prune.screen_tiles ? "tiles" : "cells"}, {"decided", st.prune.empty},
-                    {"cap_per_side", st.prune.cap_per_side}, {"blocks", st.prune.blocks}};
+                    {"cap_per_side", st.prune.cap_per_side}, {"blocks", st.prune.blocks},
+                    {"chains", st.prune.chains}};
     j["jit"] = st.jit;
     j["jit_seconds"] = st.jit_seconds;
     j["relaxation"] = field.relaxation;
@@ -304,9 +305,10 @@ int run_render(const RenderCliOptions& o) {
                        st.prune.cells, st.prune.empty, st.prune.depth, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0);
     else if (st.pruned)
-      s += fmt::format("pruning   {} cells (depth {}), {} distinct tapes, {:.1f} instructions per leaf on average, "
-                       "built in {:.1f} ms; {:.1f} instructions per evaluation; {}\n",
-                       st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.mean_leaf_size, st.prune.seconds * 1e3,
+      s += fmt::format("pruning   {} cells (depth {}), {} distinct tapes ({} chains of spheres), {:.1f} instructions "
+                       "per leaf on average, built in {:.1f} ms; {:.1f} instructions per evaluation; {}\n",
+                       st.prune.cells, st.prune.depth, st.prune.tapes, st.prune.chains, st.prune.mean_leaf_size,
+                       st.prune.seconds * 1e3,
                        st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups : 0.0,
                        st.prune.cap_per_side > 0.f
                            ? fmt::format("cells capped at {:g} of their side", st.prune.cap_per_side)

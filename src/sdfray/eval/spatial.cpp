@@ -149,6 +149,7 @@ SpatialField::SpatialField(const Tape& full, const Bounds& region, int dim, cons
         if (chains_[t].join != SphereChain::kNone) chains_[t].first += base;
       chain_dist3_.insert(chain_dist3_.end(), lists[part].begin(), lists[part].end());
     }
+    for (const SphereChain& c : chains_) stats_.chains += c.join != SphereChain::kNone;
   }
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -75,6 +75,7 @@ struct SpatialStats {
   size_t cells = 0, leaves = 0, tapes = 0;  // octree cells, leaves, distinct tapes
   size_t empty = 0;                          // leaves marked empty (skip_above)
   size_t blocks = 0;                        // refined top cells
+  size_t chains = 0;                        // distinct tapes that are chains of unions of spheres (run_chain)
   size_t full_size = 0;                     // instructions of the whole tape
   double mean_leaf_size = 0;  // instructions, over the leaves with tapes of their own (not empty or inside)
   int depth = 0;
