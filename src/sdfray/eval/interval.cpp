@@ -946,6 +946,11 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
       var_nan[a][k] = bx[a][k].maybe_nan ? -1 : 0;
     }
   }
+  // Every box finite and never NaN (as the spatial index's cells are): dist3 takes its short form.
+  bool box_finite = true;
+  for (int a = 0; a < 3; ++a)
+    for (int k = 0; k < L; ++k)
+      box_finite = box_finite && std::isfinite(var_lo[a][k]) && std::isfinite(var_hi[a][k]) && var_nan[a][k] == 0;
   float* lo = lo_.data();
   float* hi = hi_.data();
   int32_t* nn = nan_.data();
@@ -1037,6 +1042,27 @@ void IntervalBatch::eval(const Interval* x, const Interval* y, const Interval* z
         break;
       }
       case Op::Dist3: {
+        const float off[3] = {offset_of(in, 0), offset_of(in, 1), offset_of(in, 2)};
+        if (box_finite && std::isfinite(off[0]) && std::isfinite(off[1]) && std::isfinite(off[2]) &&
+            std::isfinite(in.imm)) {
+          // Finite boxes and offsets (as the spatial index's): add_lanes, length3_lanes and the
+          // radius's add_lanes below without their tests for NaN and infinities, which none
+          // of these sums, squares and roots can meet (an overflow is +inf, no NaN): the same
+          // bounds, a third of the instructions.
+          v8f l[3], h[3];
+          for (int a = 0; a < 3; ++a) l[a] = var_lo[a] + splat(off[a]), h[a] = var_hi[a] + splat(off[a]);
+          const v8i pos = l[2] >= zero, neg = h[2] <= zero;
+          const v8f cm_lo = pick(pos, l[2], pick(neg, -h[2], zero)), cm_hi = pick(pos, h[2], pick(neg, -l[2], vmax(-l[2], h[2])));
+          v8f sl = cm_lo * cm_lo, sh = cm_hi * cm_hi;
+          for (int a = 1; a >= 0; --a) {
+            const v8f ml = pick(l[a] > zero, l[a], pick(h[a] < zero, -h[a], zero)), mh = vmax(vabs(l[a]), vabs(h[a]));
+            sl = vfma(ml, ml, sl), sh = vfma(mh, mh, sh);
+          }
+          store(ol, vsqrt(vmax(sl, zero)) + splat(in.imm));
+          store(oh, vsqrt(vmax(sh, zero)) + splat(in.imm));
+          store(on, v8i{});
+          break;
+        }
         Lanes d[3];
         for (int a = 0; a < 3; ++a) d[a] = add_lanes(Lanes{var_lo[a], var_hi[a], var_nan[a]}, point_lanes(offset_of(in, a)));
         const Lanes r = add_lanes(length3_lanes(d[0], d[1], d[2]), point_lanes(in.imm));
