@@ -552,7 +552,14 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
   g.top.assign(size_t(g.top_n) * g.top_n * tz_n, 0);
   // The top grid the same way: a leaf above the top level writes its value over the top
   // cells it covers, a refined cell at the top level gets a block (in the order of a depth
-  // first walk).
+  // first walk). The blocks are sized here and filled after, on the threads.
+  struct Refined {
+    uint32_t cell;
+    int levels;
+    size_t at;
+  };
+  std::vector<Refined> refined;
+  size_t block_entries = 0;
   auto fill_top = [&](auto& self, uint32_t c, int d, uint32_t x, uint32_t y, uint32_t z) -> void {
     const uint32_t span = 1u << (top - d);
     if (cells[c].child == 0) {
@@ -564,13 +571,13 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     }
     if (d == top) {
       const int levels = levels_below(levels_below, c, d);
-      const size_t at = g.blocks.size();
+      const size_t at = block_entries;
       const size_t n = size_t(1) << (levels * (dim_ == 3 ? 3 : 2));
       if (at + n > kBlockOffset) throw std::length_error("SpatialField: the index's blocks outgrew their entries");
       g.top[(size_t(z) * g.top_n + y) * g.top_n + x] =
           kBlockFlag | (static_cast<uint32_t>(levels) << kBlockLevelShift) | static_cast<uint32_t>(at);
-      g.blocks.resize(at + n);
-      fill(fill, c, top, levels, 0, 0, 0, g.blocks.data() + at);
+      refined.push_back(Refined{c, levels, at});
+      block_entries += n;
       ++stats_.blocks;
       return;
     }
@@ -580,6 +587,19 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
            z + (dim_ == 3 ? ((k >> 2) & 1) * half : 0u));
   };
   fill_top(fill_top, 0, 0, 0, 0, 0);
+  g.blocks.resize(block_entries);
+  {
+    // (Every entry of every block is written: each block's cells cover it.)
+    const int parts = std::max(1, std::min<int>(options.threads, static_cast<int>(refined.size() / 64) + 1));
+    auto fill_part = [&](int part) {
+      for (size_t r = refined.size() * part / parts; r < refined.size() * (part + 1) / parts; ++r)
+        fill(fill, refined[r].cell, top, refined[r].levels, 0, 0, 0, g.blocks.data() + refined[r].at);
+    };
+    std::vector<std::thread> pool;
+    for (int k = 1; k < parts; ++k) pool.emplace_back(fill_part, k);
+    fill_part(0);
+    for (std::thread& th : pool) th.join();
+  }
   b.cells += cells.size();
 }
 
