@@ -494,16 +494,26 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   alignas(64) uint8_t done[L], todo[L + 8] = {};
   int id[L], evals[L], counted[L];  // evaluations, and those against max_steps
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
-  for (int k = 0; k < n; ++k) {
-    id[k] = k;
-    ox[k] = o[k].x, oy[k] = o[k].y, oz[k] = o[k].z;
-    dx[k] = d[k].x, dy[k] = d[k].y, dz[k] = d[k].z;
-    const vec3 inv = sp->inverse(d[k]);
+  // Only the rays that start before their max distance take slots (the others end there,
+  // unevaluated: on molecule.json three packets in four hold no other).
+  int count = 0;
+  for (int r = 0; r < n; ++r) {
+    out[r] = MarchResult{};
+    if (start && start[r] >= tmax[r]) {
+      out[r].t = tmax[r];
+      out[r].reason = Termination::MaxDistance;
+      out[r].f = std::numeric_limits<float>::infinity();  // never evaluated
+      continue;
+    }
+    const int k = count++;
+    id[k] = r;
+    ox[k] = o[r].x, oy[k] = o[r].y, oz[k] = o[r].z;
+    dx[k] = d[r].x, dy[k] = d[r].y, dz[k] = d[r].z;
+    const vec3 inv = sp->inverse(d[r]);
     vx[k] = inv.x, vy[k] = inv.y, vz[k] = inv.z;
-    tm[k] = tmax[k], t[k] = start ? start[k] : 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f;
+    tm[k] = tmax[r], t[k] = start ? start[r] : 0.f, omega[k] = omega0, lf[k] = 0.f, ls[k] = 0.f;
     evals[k] = counted[k] = 0;
     done[k] = 0;
-    out[k] = MarchResult{};
   }
   // A point the inner grid serves is in the box when the grid lies in it (as it does when
   // the grid was cut to the box): the batch probe first, the box test only for the points it
@@ -525,10 +535,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
     if (evals[k] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
     done[k] = 1;
   };
-  int count = n, alive = n;
-  if (start)
-    for (int k = 0; k < n; ++k)
-      if (t[k] >= tm[k]) end(k, Termination::MaxDistance), --alive;
+  int alive = count;
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && alive > 0; ++round) {
     for (int k = 0; k < count; ++k) {
