@@ -52,12 +52,6 @@ CameraRays::CameraRays(const Camera& c, int w, int h) : eye(c.eye), width(w), he
   aspect = static_cast<float>(w) / static_cast<float>(h);
 }
 
-vec3 CameraRays::direction(float px, float py) const {
-  float u = (px / width * 2.f - 1.f) * tan_half_fov * aspect;
-  float v = (1.f - py / height * 2.f) * tan_half_fov;
-  return normalize(forward + right * u + up * v);
-}
-
 // ---- marching ------------------------------------------------------------------------------
 
 namespace {
@@ -924,15 +918,26 @@ struct Worker {
     c[kAll] = 0.f;
     for (int g = 0; g < kGroups; ++g)
       if (t[g] < std::numeric_limits<float>::infinity()) axis[g] = normalize(sum[g]);
-    // (Squared, then widened for the rounding of the directions.)
+    // (Squared, then widened for the rounding of the directions.) The packet's cone first:
+    // where it reaches the end (three packets in four on molecule.json), the groups' are not
+    // needed.
     for (int i = 0; i < n; ++i) {
-      const vec3 a = dir[i] - axis[group[i]], b = dir[i] - axis[kAll];
-      c[group[i]] = std::max(c[group[i]], dot(a, a));
+      const vec3 b = dir[i] - axis[kAll];
       c[kAll] = std::max(c[kAll], dot(b, b));
     }
-    for (int g = 0; g <= kGroups; ++g) c[g] = std::sqrt(c[g]) * 1.001f + 1e-6f;
+    c[kAll] = std::sqrt(c[kAll]) * 1.001f + 1e-6f;
     live[0] = kAll;
     march(1);
+    if (t[kAll] >= t_end) {
+      for (int i = 0; i < n; ++i) start[i] = t[kAll];
+      stats.cone_rays += static_cast<uint64_t>(n) * (t[kAll] > 0.f);
+      return;
+    }
+    for (int i = 0; i < n; ++i) {
+      const vec3 a = dir[i] - axis[group[i]];
+      c[group[i]] = std::max(c[group[i]], dot(a, a));
+    }
+    for (int g = 0; g < kGroups; ++g) c[g] = std::sqrt(c[g]) * 1.001f + 1e-6f;
     int nl = 0;
     for (int g = 0; g < kGroups; ++g)
       if (t[g] < std::numeric_limits<float>::infinity()) {

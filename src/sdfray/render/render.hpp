@@ -48,7 +48,12 @@ struct CameraRays {
   int width, height;
   CameraRays(const Camera& c, int width, int height);
   // The unit direction through image point (px, py) in pixels (pixel centres at +0.5).
-  vec3 direction(float px, float py) const;
+  // (Inline: the tiles call it for every pixel.)
+  vec3 direction(float px, float py) const {
+    const float u = (px / static_cast<float>(width) * 2.f - 1.f) * tan_half_fov * aspect;
+    const float v = (1.f - py / static_cast<float>(height) * 2.f) * tan_half_fov;
+    return normalize(forward + right * u + up * v);
+  }
 };
 
 // The normal at p by the scene's method; f0 = f(p).
