@@ -472,8 +472,10 @@ void chain_lanes(const Tape& tape, const SphereChain& c, const uint32_t* dist3, 
 
 #if defined(__AVX2__) && defined(__FMA__)
 // The same in AVX registers (GCC left chain_lanes<8>'s smooth minimums scalar), eight lanes
-// at a time and two blocks of them interleaved, read and written in place (a partial block
-// by masks: copies into padded arrays took a third of the time). The same operations, so the
+// at a time and two blocks of them interleaved (a last block alone: two thirds of
+// molecule.json's calls have eight points or fewer, and a second running value for them cost
+// a quarter of the chains' instructions), read and written in place (a partial block by
+// masks: copies into padded arrays took a third of the time). The same operations, so the
 // same floats.
 inline __m256 dist8(const Instr& in, __m256 x, __m256 y, __m256 z) {
   const __m256 dx = _mm256_add_ps(x, _mm256_set1_ps(offset_of(in, 0))),
@@ -514,9 +516,20 @@ void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, co
   };
   for (int o0 = 0; o0 < n; o0 += 16) {
     const int o1 = o0 + 8;
-    const bool two = o1 < n;
     const __m256 x0 = load(x, o0), y0 = load(y, o0), z0 = load(z, o0);
-    const __m256 x1 = two ? load(x, o1) : x0, y1 = two ? load(y, o1) : y0, z1 = two ? load(z, o1) : z0;
+    if (o1 >= n) {
+      // One block left (most calls: a cell's points are few): one running value.
+      __m256 a0 = dist8(code[idx[0]], x0, y0, z0);
+      for (uint32_t j = 1; j < c.count; ++j) {
+        const __m256 d0 = dist8(code[idx[j]], x0, y0, z0);
+        if constexpr (kSmoothJoin) a0 = smooth8(a0, d0, k);
+        else a0 = min8(a0, d0);
+      }
+      if (c.capped) a0 = min8(a0, _mm256_set1_ps(c.cap));
+      store(o0, a0);
+      break;
+    }
+    const __m256 x1 = load(x, o1), y1 = load(y, o1), z1 = load(z, o1);
     __m256 a0 = dist8(code[idx[0]], x0, y0, z0), a1 = dist8(code[idx[0]], x1, y1, z1);
     for (uint32_t j = 1; j < c.count; ++j) {
       const Instr& in = code[idx[j]];
@@ -529,7 +542,7 @@ void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, co
       a0 = min8(a0, cap), a1 = min8(a1, cap);
     }
     store(o0, a0);
-    if (two) store(o1, a1);
+    store(o1, a1);
   }
 }
 #endif
