@@ -440,6 +440,72 @@ TEST(Prune, ConeStartsChangeNoHit) {
   EXPECT_EQ(one.image.rgb, cones.image.rgb);
 }
 
+// A tile whose own cone (around its corner pixels' rays) reaches the max distance is the
+// background without generating its rays (Worker::tile_misses): the image is the same bytes
+// as when every ray is generated and its packet's cones take it to its end (as they do with
+// a layer asked for), and so are the rays' endings, for 1 and 9 samples per pixel (whose
+// sums of the background round).
+TEST(Prune, TilesWhoseConesMissAreTheBackground) {
+  std::string text =
+      "render { width: 160, height: 96, background: [0.3, 0.52, 0.71] }\ncamera { eye: [0.3, 1.0, -5.0], target: [0, 0, 0], fov: 50deg }\n"
+      "scene = sphere(0.3)";
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-0.6f, 0.6f);
+  for (int i = 0; i < 80; ++i) {  // (a tape of 128 instructions or more: the index is built)
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "\n  | sphere(0.06).translate([%.4f, %.4f, %.4f])", u(rng), u(rng), u(rng));
+    text += buf;
+  }
+  Scene s = test::must_load(text + ";\n");
+  for (int samples : {1, 9}) {
+    s.render.samples = samples;
+    RenderOptions o;
+    o.prune = RenderOptions::Prune::On;
+    o.threads = 2;
+    const RenderResult fast = render(s, o);
+    o.aovs = aov_bit(Aov::Depth);
+    const RenderResult each = render(s, o);
+    ASSERT_TRUE(fast.stats.pruned);
+    const uint64_t tiles = ((160 + 15) / 16) * ((96 + 15) / 16);
+    EXPECT_GT(fast.stats.tiles_missed, tiles / 4) << samples;
+    EXPECT_LT(fast.stats.tiles_missed, tiles) << samples;
+    EXPECT_EQ(each.stats.tiles_missed, 0u);
+    EXPECT_EQ(fast.image.rgb, each.image.rgb) << samples;
+    EXPECT_EQ(fast.stats.primary_rays, each.stats.primary_rays);
+    EXPECT_EQ(fast.stats.primary_rays, static_cast<uint64_t>(160 * 96 * samples));
+    for (int r = 0; r < 3; ++r) EXPECT_EQ(fast.stats.reasons[r], each.stats.reasons[r]) << r;
+    EXPECT_GT(fast.stats.reasons[0], 0u);  // (something is hit)
+  }
+  // Spheres seen at corners where four tiles meet (pixels 64 and 96 across, 32 and 64 down):
+  // the tiles around each hold a quarter of it in their corner pixels alone, which a cone
+  // narrower than the tile's would miss (the rest of the field lies at the picture's centre,
+  // and before and behind it: a box about as deep as it is wide).
+  std::string corners =
+      "render { width: 160, height: 96, background: [0.3, 0.52, 0.71] }\n"
+      "camera { eye: [0, 0, -5], target: [0, 0, 0], fov: 50deg }\nscene = sphere(0.08).translate([0.777, 0.777, 0])"
+      " | sphere(0.08).translate([-0.777, 0.777, 0]) | sphere(0.08).translate([0.777, -0.777, 0])"
+      " | sphere(0.08).translate([-0.777, -0.777, 0]) | sphere(0.1).translate([0, 0, 0.8])"
+      " | sphere(0.1).translate([0, 0, -0.8])";
+  for (int i = 0; i < 70; ++i) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "\n  | sphere(0.03).translate([%.4f, %.4f, %.4f])", 0.25f * u(rng), 0.25f * u(rng),
+                  0.25f * u(rng));
+    corners += buf;
+  }
+  Scene c = test::must_load(corners + ";\n");
+  RenderOptions o;
+  o.prune = RenderOptions::Prune::On;
+  const RenderResult fast = render(c, o);
+  o.aovs = aov_bit(Aov::Reason);
+  const RenderResult each = render(c, o);
+  ASSERT_TRUE(fast.stats.pruned);
+  EXPECT_GT(fast.stats.tiles_missed, 30u);
+  EXPECT_LT(fast.stats.tiles_missed, 50u);
+  EXPECT_EQ(fast.image.rgb, each.image.rgb);
+  for (int y : {31, 32, 63, 64})  // the corner pixels hit
+    for (int x : {63, 64, 95, 96}) EXPECT_EQ(each.aov.reason[static_cast<size_t>(y) * 160 + x], 0.f) << x << "," << y;
+}
+
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
 // evaluations (nor do crossings of empty cells): on a tight budget the pruned render runs out
 // of steps less often than the unpruned one.

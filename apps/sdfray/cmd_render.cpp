@@ -265,6 +265,7 @@ int run_render(const RenderCliOptions& o) {
     j["jit_reused"] = reused;
     j["free_boxes"] = st.free_boxes;
     j["cone_rays"] = st.cone_rays;
+    j["tiles_missed"] = st.tiles_missed;
     j["primary_rays"] = st.primary_rays;
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;

@@ -499,6 +499,16 @@ inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
   const __m256 r = _mm256_fmadd_ps(_mm256_xor_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), sign), _mm256_set1_ps(0.25f), m);
   return _mm256_blendv_ps(r, _mm256_set1_ps(kNaN), _mm256_cmp_ps(r, r, _CMP_UNORD_Q));
 }
+// smooth8(a, b, k), taking min(a, b) at once where every lane's |a - b| is at least k (the
+// blend is off there: h = 0, and the fused step adds -0 to the min, which leaves it as it
+// is; a NaN fails the test): the smooth minimum's division and products stand on the running
+// value's chain of dependences, and most spheres of a cell lie beyond the blend of it.
+inline __m256 smooth8_far(__m256 a, __m256 b, __m256 k) {
+  const __m256 sign = _mm256_set1_ps(-0.f);
+  const __m256 far = _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(a, b)), k, _CMP_GE_OQ);
+  if (_mm256_movemask_ps(far) == 0xff) return _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
+  return smooth8(a, b, k);
+}
 template <bool kSmoothJoin>
 void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
                const float* z, int n, float* out) {
@@ -522,7 +532,7 @@ void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, co
       __m256 a0 = dist8(code[idx[0]], x0, y0, z0);
       for (uint32_t j = 1; j < c.count; ++j) {
         const __m256 d0 = dist8(code[idx[j]], x0, y0, z0);
-        if constexpr (kSmoothJoin) a0 = smooth8(a0, d0, k);
+        if constexpr (kSmoothJoin) a0 = smooth8_far(a0, d0, k);
         else a0 = min8(a0, d0);
       }
       if (c.capped) a0 = min8(a0, _mm256_set1_ps(c.cap));
@@ -534,7 +544,7 @@ void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, co
     for (uint32_t j = 1; j < c.count; ++j) {
       const Instr& in = code[idx[j]];
       const __m256 d0 = dist8(in, x0, y0, z0), d1 = dist8(in, x1, y1, z1);
-      if constexpr (kSmoothJoin) a0 = smooth8(a0, d0, k), a1 = smooth8(a1, d1, k);
+      if constexpr (kSmoothJoin) a0 = smooth8_far(a0, d0, k), a1 = smooth8_far(a1, d1, k);
       else a0 = min8(a0, d0), a1 = min8(a1, d1);
     }
     if (c.capped) {

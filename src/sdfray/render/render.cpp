@@ -853,11 +853,83 @@ struct Worker {
   // those of the rays of nearby pixels (4 x 4 of a row of `row`), narrower; a ray starts
   // where its group's stopped. On molecule.json the camera rays' crossings of empty cells
   // went from 6.0 M to 2.5 M, and their packets' rounds from 9.4 M to 4.5 M.
-  void cone_starts(int n, const vec3* dir, int row, const float* tmax, float* start) {
+  static constexpr int kConeGroups = 64, kConeSteps = 32;
+  // Marches the cones live[0 .. nl) (cone g: around the unit axis[g] from the eye, of slope
+  // c[g], from t[g]) in lockstep, each until it stops or reaches t_end (see cone_starts).
+  void march_cones(int nl, int* live, const vec3* axis, float* t, const float* c, float t_end) {
     const RenderSettings& s = scene.render;
     const SpatialField& sp = *batch.spatial();
-    constexpr int kGroups = 64, kSteps = 32;
     const vec3 eye = cam.eye;
+    const float lipschitz_step = std::min(s.relaxation, 1.f);
+    alignas(64) float px[kConeGroups + 1], py[kConeGroups + 1], pz[kConeGroups + 1], f[kConeGroups + 1],
+        reach[kConeGroups + 1];
+    uint32_t ids[kConeGroups + 1];
+    int slot[kConeGroups + 1];
+    for (int step = 0; step < kConeSteps && nl > 0; ++step) {
+      int ne = 0;
+      for (int j = 0; j < nl; ++j) {
+        const int g = live[j];
+        const vec3 q = eye + axis[g] * t[g];
+        uint32_t tape = 0;
+        reach[g] = sp.clearance(q, &tape);
+        if (reach[g] < 0.f) px[ne] = q.x, py[ne] = q.y, pz[ne] = q.z, ids[ne] = tape, slot[ne++] = g;
+      }
+      batch.eval_ids(px, py, pz, ids, ne, f);
+      for (int k = 0; k < ne; ++k) reach[slot[k]] = f[k] > s.epsilon ? (f[k] - s.epsilon) * lipschitz_step : 0.f;
+      int left = 0;
+      for (int j = 0; j < nl; ++j) {
+        const int g = live[j];
+        // (Shortened for the rounding of the clearances, and of the axis point: a few ulps
+        // of its largest coordinate.)
+        const vec3 q = eye + axis[g] * t[g];
+        const float r = reach[g] * 0.999f - 4e-7f * (std::max({std::fabs(q.x), std::fabs(q.y), std::fabs(q.z)}) + t[g]);
+        if (!(r > c[g] * t[g])) continue;
+        const float next = (t[g] + r) / (1.f + c[g]);
+        if (!(next > t[g] * (1.f + 1e-5f))) continue;
+        t[g] = next;
+        if (t[g] >= t_end) continue;
+        live[left++] = g;
+      }
+      nl = left;
+    }
+  }
+
+  // Whether no camera ray of the tile's pixels [x0, x1) x [y0, y1) (`side` x `side` samples
+  // each) can meet the surface before the max distance, by the cone that holds them all
+  // marched as cone_starts marches a packet's: then the tile is the background, and its
+  // rays need no directions, cones or shading (on molecule.json three tiles in four). The
+  // cone is the one around the four corner samples' directions: a circular cone narrower
+  // than a right angle is convex, so the one through the corner rays holds every ray
+  // between them; it is widened for the rounding of the rays' directions.
+  bool tile_misses(int x0, int y0, int x1, int y1, int side) {
+    const float first = 0.5f / static_cast<float>(side), last = (static_cast<float>(side) - 0.5f) / static_cast<float>(side);
+    const vec3 corner[4] = {cam.direction(x0 + first, y0 + first), cam.direction(static_cast<float>(x1 - 1) + last, y0 + first),
+                            cam.direction(x0 + first, static_cast<float>(y1 - 1) + last),
+                            cam.direction(static_cast<float>(x1 - 1) + last, static_cast<float>(y1 - 1) + last)};
+    vec3 axis[1] = {normalize(corner[0] + corner[1] + corner[2] + corner[3])};
+    float chord = 0.f;
+    for (const vec3& d : corner) chord = std::max(chord, length(d - axis[0]));
+    if (!(chord < 1.f)) return false;  // (a cone this wide is not narrower than a right angle)
+    float c[1] = {chord * 1.01f + 1e-5f}, t[1] = {0.f};
+    int live[1] = {0};
+    const float t_end = scene.render.max_distance;
+    march_cones(1, live, axis, t, c, t_end);
+    return t[0] >= t_end;
+  }
+
+  // Where camera rays may start (march_packet's `start`), with an index whose map of free
+  // space covers the shape's box (SpatialField::clearance). The cone from the eye around the
+  // rays' mean direction that holds them all (of slope c: each ray lies within c t of the
+  // axis at distance t) is marched as a sphere is traced (Amanatides' cones): where a ball
+  // of radius D around the axis point at t holds no surface (the clearance, or the field's
+  // value there, less epsilon, times the step's Lipschitz factor), every ray meets nothing up
+  // to (t + D) / (1 + c), where the ball no longer holds the cone. A cone stops where D is no
+  // more than its radius c t. The whole packet's cone first, then from where it stopped
+  // those of the rays of nearby pixels (4 x 4 of a row of `row`), narrower; a ray starts
+  // where its group's stopped. On molecule.json the camera rays' crossings of empty cells
+  // went from 6.0 M to 2.5 M, and their packets' rounds from 9.4 M to 4.5 M.
+  void cone_starts(int n, const vec3* dir, int row, const float* tmax, float* start) {
+    constexpr int kGroups = kConeGroups;
     vec3 sum[kGroups];
     float t[kGroups + 1], c[kGroups + 1];
     int group[BatchEvaluator::kLanes];
@@ -873,42 +945,9 @@ struct Worker {
     }
     float t_end = 0.f;
     for (int i = 0; i < n; ++i) t_end = std::max(t_end, tmax[i]);
-    const float lipschitz_step = std::min(s.relaxation, 1.f);
-    // Marches the cones of the groups in `live` (axis, slope c, from t) in lockstep.
     vec3 axis[kGroups + 1];
     int live[kGroups + 1];
-    auto march = [&](int nl) {
-      alignas(64) float px[kGroups + 1], py[kGroups + 1], pz[kGroups + 1], f[kGroups + 1], reach[kGroups + 1];
-      uint32_t ids[kGroups + 1];
-      int slot[kGroups + 1];
-      for (int step = 0; step < kSteps && nl > 0; ++step) {
-        int ne = 0;
-        for (int j = 0; j < nl; ++j) {
-          const int g = live[j];
-          const vec3 q = eye + axis[g] * t[g];
-          uint32_t tape = 0;
-          reach[g] = sp.clearance(q, &tape);
-          if (reach[g] < 0.f) px[ne] = q.x, py[ne] = q.y, pz[ne] = q.z, ids[ne] = tape, slot[ne++] = g;
-        }
-        batch.eval_ids(px, py, pz, ids, ne, f);
-        for (int k = 0; k < ne; ++k) reach[slot[k]] = f[k] > s.epsilon ? (f[k] - s.epsilon) * lipschitz_step : 0.f;
-        int left = 0;
-        for (int j = 0; j < nl; ++j) {
-          const int g = live[j];
-          // (Shortened for the rounding of the clearances, and of the axis point: a few ulps
-          // of its largest coordinate.)
-          const vec3 q = eye + axis[g] * t[g];
-          const float r = reach[g] * 0.999f - 4e-7f * (std::max({std::fabs(q.x), std::fabs(q.y), std::fabs(q.z)}) + t[g]);
-          if (!(r > c[g] * t[g])) continue;
-          const float next = (t[g] + r) / (1.f + c[g]);
-          if (!(next > t[g] * (1.f + 1e-5f))) continue;
-          t[g] = next;
-          if (t[g] >= t_end) continue;
-          live[left++] = g;
-        }
-        nl = left;
-      }
-    };
+    auto march = [&](int nl) { march_cones(nl, live, axis, t, c, t_end); };
     // First the whole packet's cone (group kGroups), then each group's from where it ended.
     constexpr int kAll = kGroups;
     vec3 total{0, 0, 0};
@@ -1270,6 +1309,18 @@ struct Worker {
           if (centre[i]) store_aov(*out, x0 + owner[i] % kTile, y0 + owner[i] / kTile, aov[i]);
       n = 0;
     };
+    if (cones && !out && scene.dim == 3 && tile_misses(x0, y0, x1, y1, side)) {
+      // Every sample the background, summed as the packets' colours are; every ray a miss
+      // at its max distance, taken there by the cone, as a packet's cone would take it.
+      const uint64_t rays = static_cast<uint64_t>(side) * side * (x1 - x0) * (y1 - y0);
+      for (int k = 0; k < side * side; ++k)
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) sum[(y - y0) * kTile + (x - x0)] = sum[(y - y0) * kTile + (x - x0)] + s.background;
+      stats.primary_rays += rays;
+      stats.reasons[static_cast<int>(Termination::MaxDistance)] += rays;
+      stats.cone_rays += rays;
+      stats.tiles_missed++;
+    } else
     for (int sy = 0; sy < side; ++sy)
       for (int sx = 0; sx < side; ++sx)
         for (int y = y0; y < y1; ++y)
@@ -1598,6 +1649,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
     for (int r = 0; r < 3; ++r) st.reasons[r] += w->stats.reasons[r];
     st.ended_inside += w->stats.ended_inside;
     st.cone_rays += w->stats.cone_rays;
+    st.tiles_missed += w->stats.tiles_missed;
     st.tape_instructions += w->batch.tape_instructions;
     st.tape_groups += w->batch.groups;
     st.tape_lanes += w->batch.lanes;

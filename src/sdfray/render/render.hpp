@@ -88,6 +88,7 @@ struct RenderStats {
   // Camera rays that started past the eye, where the cones of their packets stopped
   // (RenderOptions::free_space, with a spatial index of a finite shape).
   uint64_t cone_rays = 0;
+  uint64_t tiles_missed = 0;  // tiles whose cone took every camera ray to its end (Worker::tile_misses)
   std::string jit_missing;
 };
 
