@@ -388,6 +388,63 @@ TEST(RenderCli, WritesAPngWithItsGamma) {
   EXPECT_EQ(img->height, 36);
 }
 
+// Inputs that cannot be rendered are errors with their codes, before any output is written:
+// a field too steep for relaxation "auto" (its steps would reach nothing), a camera that looks
+// nowhere, a folder given as a file, and a folder in the way of a layer's picture (which would
+// have left the image written and the layers not).
+TEST(RenderCli, UnrenderableInputsAreErrors) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string scene = SDFRAY_SOURCE_DIR "/examples/thesis.sdfr";
+  {
+    std::ofstream f(dir / "steep.sdfr");
+    f << "render { width: 16, height: 9 }\nscene = sphere(1).twist(1e38);\n";
+  }
+  for (const std::string& command : {" render " + (dir / "steep.sdfr").string() + " -o " + (dir / "s.png").string(),
+                                      " check " + (dir / "steep.sdfr").string()}) {
+    auto steep = test::run(cli() + command);
+    EXPECT_EQ(steep.status, 65) << steep.out;
+    EXPECT_NE(steep.out.find("steep.sdfr:2:19: error: the field's Lipschitz bound is inf (from `twist`): relaxation "
+                             "\"auto\" would step f / L"),
+              std::string::npos)
+        << steep.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "s.png"));
+  // A fixed step factor renders it (wrongly, as the user asked).
+  auto fixed = test::run(cli() + " render " + (dir / "steep.sdfr").string() + " --set relaxation=1 -o " + (dir / "f.png").string());
+  EXPECT_EQ(fixed.status, 0) << fixed.out;
+  auto nowhere = test::run(cli() + " render " + scene + " --set eye=[0,1,0] --set target=[0,1,0] -o " + (dir / "n.png").string());
+  EXPECT_EQ(nowhere.status, 65) << nowhere.out;
+  EXPECT_NE(nowhere.out.find("thesis.sdfr: error: the camera's `eye` and `target` are the same point"), std::string::npos)
+      << nowhere.out;
+  auto upright = test::run(cli() + " render " + scene + " --set eye=[0,3,0] --set target=[0,0,0] -o " + (dir / "u.png").string());
+  EXPECT_EQ(upright.status, 65) << upright.out;
+  EXPECT_NE(upright.out.find("the camera's `up` is zero or along its view direction"), std::string::npos) << upright.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "n.png") || std::filesystem::exists(dir / "u.png"));
+  for (const char* name : {"folder.sdfr", "folder.json", "folder.vm"}) {
+    std::filesystem::create_directories(dir / name);
+    auto folder = test::run(cli() + " render " + (dir / name).string() + " -o " + (dir / "d.png").string());
+    EXPECT_EQ(folder.status, 66) << folder.out;
+    EXPECT_NE(folder.out.find(std::string(name) + ": error: is a folder, not a file"), std::string::npos) << folder.out;
+  }
+  auto points = test::run(cli() + " eval -e \"sphere(1)\" --points " + dir.string() + " < /dev/null");
+  EXPECT_EQ(points.status, 66) << points.out;
+  EXPECT_NE(points.out.find("error: the points file is a folder"), std::string::npos) << points.out;
+  std::filesystem::create_directories(dir / "z-steps.png");
+  auto layer = test::run(cli() + " render " + scene + " --width 16 --height 9 --aov depth,steps -o " + (dir / "z.png").string());
+  EXPECT_EQ(layer.status, 73) << layer.out;
+  EXPECT_NE(layer.out.find("sdfray: error: cannot write \"" + (dir / "z-steps.png").string() + "\": Is a directory"),
+            std::string::npos)
+      << layer.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "z.png") || std::filesystem::exists(dir / "z-depth.png"));
+  // An extension in capitals is the same format.
+  auto upper = test::run(cli() + " render " + scene + " --width 16 --height 9 -o " + (dir / "c.PNG").string());
+  EXPECT_EQ(upper.status, 0) << upper.out;
+  std::string err;
+  EXPECT_TRUE(read_png8((dir / "c.PNG").string(), &err)) << err;
+}
+
 TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::create_directories(dir);

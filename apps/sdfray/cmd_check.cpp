@@ -25,6 +25,13 @@ int run_check(const CheckOptions& o) {
     if (eq == std::string::npos || eq == 0) return report_usage("--set takes key=value, got `" + kv + "`");
     if (auto err = apply_setting(scene, kv.substr(0, eq), kv.substr(eq + 1))) return report(*err);
   }
+  if (scene.dim == 3)
+    if (auto why = camera_problem(scene.camera)) {
+      Diagnostic d;
+      d.file = scene.source_name;
+      d.message = *why;
+      return report(d);
+    }
   try {
     CheckReport rep = check_scene(scene);
     std::string out = o.json ? report_json(rep) + "\n" : format_report(rep);
@@ -34,6 +41,8 @@ int run_check(const CheckOptions& o) {
     d.file = scene.source_name;
     d.message = e.what();
     return report(d);
+  } catch (const FieldTooSteep& e) {
+    return report(steep_field(scene, e));
   }
   return kExitOk;
 }

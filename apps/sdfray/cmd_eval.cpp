@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -51,11 +52,13 @@ int run_eval(const EvalOptions& o) {
   std::ifstream file;
   std::string points_name = "<stdin>";
   if (!o.points.empty()) {
-    file.open(o.points);
-    if (!file) {
+    std::error_code ec;
+    const bool folder = std::filesystem::is_directory(o.points, ec);
+    if (!folder) file.open(o.points);
+    if (folder || !file) {
       Diagnostic d;
       d.file = o.points;
-      d.message = "cannot open the points file (missing or unreadable)";
+      d.message = folder ? "the points file is a folder" : "cannot open the points file (missing or unreadable)";
       d.exit_code = kExitNoInput;
       return report(d);
     }

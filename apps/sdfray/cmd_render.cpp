@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -73,9 +74,13 @@ int trace_pixel(const Scene& scene, const Tape& tape, const std::string& spec) {
 }
 
 int run_render(const RenderCliOptions& o) {
+  // (The extension in any case: out.PNG is a PNG.)
   auto ends_with = [&](const char* suffix) {
     std::string_view v(o.output), x(suffix);
-    return v.size() >= x.size() && v.substr(v.size() - x.size()) == x;
+    if (v.size() < x.size()) return false;
+    for (size_t i = 0; i < x.size(); ++i)
+      if (std::tolower(static_cast<unsigned char>(v[v.size() - x.size() + i])) != x[i]) return false;
+    return true;
   };
   const bool exr = ends_with(".exr");
   if (!ends_with(".png") && !ends_with(".ppm") && !exr)
@@ -117,6 +122,13 @@ int run_render(const RenderCliOptions& o) {
   }
   for (const auto& [k, v] : overrides)
     if (auto err = apply_setting(scene, k, v)) return report(*err);
+  if (scene.dim == 3)
+    if (auto why = camera_problem(scene.camera)) {
+      Diagnostic d;
+      d.file = scene.source_name;
+      d.message = *why;
+      return report(d);
+    }
   // LLVM starts while the field is checked, for renders big enough to be compiled.
   const double pixel_samples = static_cast<double>(scene.render.width) * scene.render.height * scene.render.samples;
   if (!o.no_jit && (o.jit || pixel_samples >= 262144.0)) jit_warm_up();
@@ -128,6 +140,8 @@ int run_render(const RenderCliOptions& o) {
     d.file = scene.source_name;
     d.message = e.what();
     return report(d);
+  } catch (const FieldTooSteep& e) {
+    return report(steep_field(scene, e));
   }
   const Tape& tape = field.tape;
   const bool scene_auto = scene.render.relaxation_auto;
@@ -184,9 +198,15 @@ int run_render(const RenderCliOptions& o) {
     else if (!std::filesystem::is_directory(st)) why = std::filesystem::exists(st) ? "Not a directory" : "No such file or directory";
     else if (access(folder.c_str(), W_OK | X_OK) != 0) why = std::strerror(errno);
     else if (std::filesystem::is_directory(o.output, ec)) why = "Is a directory";
+    std::string path = o.output;
+    // (The layers' pictures beside a PNG or PPM: a folder in the way of one would leave the
+    // image written and the layers not.)
+    for (int i = 0; i < kAovCount && why.empty() && !exr; ++i)
+      if ((aovs & aov_bit(static_cast<Aov>(i))) && std::filesystem::is_directory(aov_picture_path(o.output, static_cast<Aov>(i)), ec))
+        path = aov_picture_path(o.output, static_cast<Aov>(i)), why = "Is a directory";
     if (!why.empty()) {
       Diagnostic d;
-      d.message = fmt::format("cannot write \"{}\": {}", o.output, why);
+      d.message = fmt::format("cannot write \"{}\": {}", path, why);
       d.exit_code = kExitCantCreate;
       return report(d);
     }
@@ -243,7 +263,13 @@ int run_render(const RenderCliOptions& o) {
       Aov a = static_cast<Aov>(i);
       if (!res.aov.has(a)) continue;
       std::string path = aov_picture_path(o.output, a);
-      if (auto err = write_image(path, aov_picture(res.aov, a, legend), 2.2f)) return cant_write(*err);
+      if (auto err = write_image(path, aov_picture(res.aov, a, legend), 2.2f)) {
+        // All or nothing: the image and the layers written before go too.
+        std::error_code ec;
+        std::filesystem::remove(o.output, ec);
+        for (const std::string& w : written) std::filesystem::remove(w, ec);
+        return cant_write(*err);
+      }
       written.push_back(path);
     }
   }

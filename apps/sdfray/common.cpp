@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -31,6 +32,21 @@ LoadResult load_any(const std::string& path, const LoadOptions& opts) {
 int report(const Diagnostic& d) {
   std::fputs(d.format().c_str(), stderr);
   return d.exit_code;
+}
+
+Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e) {
+  Diagnostic d;
+  d.file = scene.source_name;
+  d.line = e.loc.line, d.col = e.loc.col;
+  d.message = e.what();
+  if (d.line > 0) {
+    std::ifstream in(scene.source_name);
+    std::string text;
+    for (int n = 0; n < d.line && std::getline(in, text); ++n) {
+    }
+    if (in) d.source_line = text;
+  }
+  return d;
 }
 
 int report_usage(const std::string& message) {

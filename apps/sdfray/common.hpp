@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "sdfray/check/lipschitz.hpp"
 #include "sdfray/lang/evaluate.hpp"
 
 namespace sdfray::cli {
@@ -13,5 +14,8 @@ LoadResult load_any(const std::string& path, const LoadOptions& opts);
 // Prints the diagnostic to stderr and returns its exit code.
 int report(const Diagnostic& d);
 int report_usage(const std::string& message);
+// The diagnostic of a field too steep for relaxation "auto" (prepare_marching), at the node
+// most responsible, with its source line when the scene's file can be read again.
+Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e);
 
 }  // namespace sdfray::cli

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include <fmt/format.h>
+
 #include "sdfray/eval/gradient.hpp"
 
 namespace sdfray {
@@ -108,7 +110,17 @@ MarchingField prepare_marching(const Scene& scene) {
     return m;
   }
   m.lipschitz = field_lipschitz(scene);
-  m.relaxation = 1.f / m.lipschitz.bound;
+  const float bound = m.lipschitz.bound;
+  if (!(bound <= kMaxAutoLipschitz)) {
+    const Shape* c = m.lipschitz.culprit;
+    throw FieldTooSteep(
+        fmt::format("the field's Lipschitz bound is {:.3g}{}: relaxation \"auto\" would step f / L, too short to "
+                    "reach anything (at most {:g}); give `relaxation` in the render block a fixed step factor",
+                    bound, c ? fmt::format(" (from `{}`)", node_kind_name(c->kind)) : std::string(),
+                    kMaxAutoLipschitz),
+        c ? c->loc : SourceLoc{});
+  }
+  m.relaxation = 1.f / bound;
   const double budget = std::ceil(static_cast<double>(scene.render.max_steps) / m.relaxation);
   m.max_steps = static_cast<int>(std::min(budget, 1e6));
   return m;

@@ -4,6 +4,9 @@
 // gradient in the region of interest, and flagged as estimated.
 #pragma once
 
+#include <stdexcept>
+#include <string>
+
 #include "sdfray/math/bounds.hpp"
 #include "sdfray/scene/scene.hpp"
 
@@ -30,6 +33,14 @@ struct MarchingField {
   // need 1/k times as many to cover the same distance), at most 1,000,000.
   int max_steps = 256;
   LipschitzInfo lipschitz;
+};
+// Under "auto", a field whose bound is not finite or above this takes steps too short to
+// reach anything within the step budget (a budget of max_steps * L, at most 1,000,000, would
+// only turn the render into a wait): prepare_marching throws FieldTooSteep instead.
+constexpr float kMaxAutoLipschitz = 1e4f;
+struct FieldTooSteep : std::runtime_error {
+  SourceLoc loc;  // the node most responsible (0: none known)
+  FieldTooSteep(const std::string& message, SourceLoc at) : std::runtime_error(message), loc(at) {}
 };
 MarchingField prepare_marching(const Scene& scene);
 

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cctype>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -19,9 +20,13 @@ namespace sdfray {
 
 namespace {
 
+// (The extension in any case: a .PNG is a PNG.)
 bool ends_with(const std::string& s, const char* suffix) {
   size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
+  if (s.size() < n) return false;
+  for (size_t i = 0; i < n; ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - n + i])) != suffix[i]) return false;
+  return true;
 }
 
 struct SpngCtx {

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -15,7 +16,7 @@ std::string Diagnostic::format() const {
   else if (!file.empty())
     out = fmt::format("{}: error: {}\n", file, message);
   else
-    out = fmt::format("error: {}\n", message);
+    out = fmt::format("sdfray: error: {}\n", message);
   if (line > 0 && !source_line.empty()) {
     std::string gutter = fmt::format("{:>5}", line);
     // A very long line (a generated scene) is shown as a window around the caret.
@@ -100,6 +101,15 @@ std::string did_you_mean(std::string_view name, const std::vector<std::string>& 
 }
 
 std::optional<Diagnostic> read_source_file(const std::string& path, std::string* text) {
+  // (A folder opens as a stream that reads nothing: it would pass for an empty scene.)
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    Diagnostic d;
+    d.file = path;
+    d.message = "is a folder, not a file";
+    d.exit_code = kExitNoInput;
+    return d;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     Diagnostic d;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstring>
 #include <numeric>
 
@@ -98,7 +99,10 @@ std::string aov_picture_path(const std::string& base, Aov layer) {
   std::string stem = base;
   for (const char* ext : {".png", ".ppm", ".exr"}) {
     size_t n = std::strlen(ext);
-    if (stem.size() >= n && stem.compare(stem.size() - n, n, ext) == 0) {
+    bool match = stem.size() >= n;
+    for (size_t i = 0; match && i < n; ++i)
+      match = std::tolower(static_cast<unsigned char>(stem[stem.size() - n + i])) == ext[i];
+    if (match) {
       stem.resize(stem.size() - n);
       break;
     }

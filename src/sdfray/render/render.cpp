@@ -1363,7 +1363,14 @@ struct Worker {
 }  // namespace
 
 RenderResult render(const Scene& scene, const RenderOptions& opts) {
-  MarchingField m = prepare_marching(scene);
+  MarchingField m;
+  try {
+    m = prepare_marching(scene);
+  } catch (const FieldTooSteep& e) {
+    RenderResult r;
+    r.error = e.what();
+    return r;
+  }
   Scene budgeted = scene;
   budgeted.render.max_steps = m.max_steps;
   return render_tape(budgeted, m.tape, m.relaxation, opts);
@@ -1375,6 +1382,11 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   scene.render.relaxation = relaxation;
   scene.render.relaxation_auto = false;
   const RenderSettings& s = scene.render;
+  if (scene.dim == 3)
+    if (auto why = camera_problem(scene.camera)) {
+      result.error = *why;
+      return result;
+    }
   auto t0 = std::chrono::steady_clock::now();
   // Textures: read once.
   std::vector<std::unique_ptr<ImageF>> owned;

@@ -51,6 +51,9 @@ struct Camera {
   vec3 up{0.f, 1.f, 0.f};
   float fov = 45.f * kPi / 180.f;  // vertical, radians
 };
+// Why the camera gives no view (`eye` at `target`, `up` along the view direction, or not
+// finite), or nothing when it is sound: its rays' directions would be NaN.
+std::optional<std::string> camera_problem(const Camera& c);
 
 // The 2D view: `size` is the full height in world units.
 struct View2D {
