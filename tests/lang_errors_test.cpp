@@ -649,6 +649,12 @@ const ErrorCase kErrorCases[] = {
      "    1 | scene = sphere(1).scale(0);\n"
      "      |                         ^\n",
      65},
+    {"scale_subnormal",
+     "scene = sphere(1).scale(1e-40);\n",
+     "bad.sdfr:1:25: error: `.scale`'s factor must be in [1e-30, 1e30], got 1e-40\n"
+     "    1 | scene = sphere(1).scale(1e-40);\n"
+     "      |                         ^~~~~\n",
+     65},
     {"fn_reserved_t",
      "fn t(x) = x;\n"
      "scene = sphere(1);\n",

@@ -603,15 +603,21 @@ std::map<std::string, Method> make_methods() {
   m["rotate_x"] = rotate_axis("rotate_x", {1, 0, 0});
   m["rotate_y"] = rotate_axis("rotate_y", {0, 1, 0});
   m["rotate_z"] = rotate_axis("rotate_z", {0, 0, 1});
+  static constexpr float kMinScale = 1e-30f, kMaxScale = 1e30f;
   m["scale"] = [](Evaluator& ev, const Ast& call, const Value& self, const Args& a, const Locs& l, const Names& n) {
     BoundArgs b = ev.bind(call, ".scale", {"s"}, 1, a, l, n, ".scale(s: number or vector)");
     if (b[0].is_num()) {
       float s = ev.want_number(b[0], b.locs[0], "`.scale`'s factor");
       if (!(s > 0.f)) ev.fail(b.locs[0], fmt::format("`.scale`'s factor must be > 0, got {}", s));
+      // (The point is divided by it: past these, p / s or its product with s overflows.)
+      if (!(s >= kMinScale && s <= kMaxScale))
+        ev.fail(b.locs[0], fmt::format("`.scale`'s factor must be in [1e-30, 1e30], got {}", s));
       return Value::of_shape(make_node(NodeKind::Scale, {self.shape}, {s}, sl(call)));
     }
     vec3 s = want_dim_vec(ev, b[0], b.locs[0], self.shape->dim, "`.scale`'s factors", 1.f);
     if (!(s.x > 0.f && s.y > 0.f && s.z > 0.f)) ev.fail(b.locs[0], "`.scale`'s factors must be > 0");
+    for (int k = 0; k < 3; ++k)
+      if (!(s[k] >= kMinScale && s[k] <= kMaxScale)) ev.fail(b.locs[0], "`.scale`'s factors must be in [1e-30, 1e30]");
     if (s.x == s.y && (self.shape->dim == 2 || s.y == s.z))
       return Value::of_shape(make_node(NodeKind::Scale, {self.shape}, {s.x}, sl(call)));
     return Value::of_shape(make_node(NodeKind::ScaleAxes, {self.shape}, {s.x, s.y, s.z}, sl(call)));
