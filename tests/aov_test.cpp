@@ -265,6 +265,14 @@ TEST(AovFiles, Errors) {
                         (scratch() / "e2.png").string());
   EXPECT_EQ(flat.status, 64) << flat.out;
   EXPECT_NE(flat.out.find("--aov depth: the layer needs a 3D scene"), std::string::npos) << flat.out;
+  // "all" on a 2D scene is the layers it has.
+  std::filesystem::remove(scratch() / "all2d-f.png");
+  auto all = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis/union_2d.sdfr --width 32 --height 18 "
+                       "--aov all -o " + (scratch() / "all2d.png").string());
+  EXPECT_EQ(all.status, 0) << all.out;
+  EXPECT_TRUE(std::filesystem::exists(scratch() / "all2d-f.png"));
+  EXPECT_TRUE(std::filesystem::exists(scratch() / "all2d-material.png"));
+  EXPECT_FALSE(std::filesystem::exists(scratch() / "all2d-depth.png"));
   auto ext = test::run(cli() + " render " + scene + " -o " + (scratch() / "e.jpg").string());
   EXPECT_EQ(ext.status, 64);
   EXPECT_NE(ext.out.find("the output must end in .png, .ppm or .exr"), std::string::npos) << ext.out;

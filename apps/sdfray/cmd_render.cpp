@@ -87,7 +87,7 @@ int run_render(const RenderCliOptions& o) {
     return report_usage(fmt::format("-o {}: the output must end in .png, .ppm or .exr", o.output));
   if (o.no_jit && o.jit) return report_usage("--jit and --no-jit contradict each other");
   // AOV layers: a comma-separated list, repeatable; "all" names every one.
-  unsigned aovs = 0;
+  unsigned aovs = 0, named = 0;  // (named: the layers asked for by name, not by "all")
   for (const std::string& list : o.aovs) {
     size_t start = 0;
     while (start <= list.size()) {
@@ -103,6 +103,7 @@ int run_render(const RenderCliOptions& o) {
         return report_usage(fmt::format(
             "--aov: unknown layer `{}` (expected depth, normal, steps, reason, material, f, color or all)", name));
       aovs |= aov_bit(*a);
+      named |= aov_bit(*a);
     }
   }
   LoadOptions lo;
@@ -150,6 +151,9 @@ int run_render(const RenderCliOptions& o) {
   scene.render.max_steps = field.max_steps;
   if (!o.pixel.empty()) return trace_pixel(scene, tape, o.pixel);
   if (scene.dim == 2) {
+    // "all" is the layers a 2D scene has; a 3D layer asked for by name is an error.
+    for (Aov a : {Aov::Depth, Aov::Normal, Aov::Steps, Aov::Reason})
+      if (!(named & aov_bit(a))) aovs &= ~aov_bit(a);
     for (Aov a : {Aov::Depth, Aov::Normal, Aov::Steps, Aov::Reason})
       if (aovs & aov_bit(a))
         return report_usage(fmt::format("--aov {}: the layer needs a 3D scene; {} is 2D (2D layers: f, material, color)",
