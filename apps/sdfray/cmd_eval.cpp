@@ -1,6 +1,8 @@
 // sdfray eval: distances (and materials, and gradients) at points read from stdin or a file.
 #include <fmt/format.h>
 
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -73,23 +75,56 @@ int run_eval(const EvalOptions& o) {
   while (std::getline(*in, line)) {
     ++line_no;
     for (char& c : line)
-      if (c == ',' || c == '\t' || c == '\r') c = ' ';
+      if (c == '\t' || c == '\r') c = ' ';
+    // Numbers as the scene language writes them (decimal, finite in float: no hex, no inf or
+    // nan), separated by spaces or by one comma each.
     float v[3] = {0.f, 0.f, 0.f};
     int n = 0;
     const char* s = line.c_str();
-    bool bad = false;
+    bool bad = false, comma = false;
+    auto decimal = [](const char* a, const char* b) {
+      if (a < b && (*a == '+' || *a == '-')) ++a;
+      int digits = 0;
+      while (a < b && std::isdigit(static_cast<unsigned char>(*a))) ++a, ++digits;
+      if (a < b && *a == '.') {
+        ++a;
+        while (a < b && std::isdigit(static_cast<unsigned char>(*a))) ++a, ++digits;
+      }
+      if (digits == 0) return false;
+      if (a < b && (*a == 'e' || *a == 'E')) {
+        ++a;
+        if (a < b && (*a == '+' || *a == '-')) ++a;
+        int e = 0;
+        while (a < b && std::isdigit(static_cast<unsigned char>(*a))) ++a, ++e;
+        if (e == 0) return false;
+      }
+      return a == b;
+    };
     while (*s) {
       while (*s == ' ') ++s;
       if (!*s) break;
-      char* end = nullptr;
-      float x = std::strtof(s, &end);
-      if (end == s || (*end && *end != ' ') || n >= 3) {
+      if (*s == ',') {
+        if (n == 0 || comma) {  // (a comma before the first number, or two in a row)
+          bad = true;
+          break;
+        }
+        comma = true;
+        ++s;
+        continue;
+      }
+      const char* end = s;
+      while (*end && *end != ' ' && *end != ',') ++end;
+      errno = 0;
+      const float x = std::strtof(std::string(s, end).c_str(), nullptr);
+      if (!decimal(s, end) || (errno == ERANGE && !(std::fabs(x) < 1.f)) || !std::isfinite(x) || n >= 3) {
         bad = true;
         break;
       }
       v[n++] = x;
+      comma = false;
       s = end;
     }
+    bad = bad || comma;  // (a trailing comma)
     if (n == 0 && !bad) continue;  // blank line
     if (bad || n != dim) {
       Diagnostic d;
@@ -98,7 +133,7 @@ int run_eval(const EvalOptions& o) {
       d.col = 1;
       d.length = static_cast<int>(line.size());
       d.source_line = line;
-      d.message = fmt::format("expected a point of {} numbers ({}) separated by spaces or commas",
+      d.message = fmt::format("expected a point of {} decimal numbers ({}), finite in float, separated by spaces or commas",
                               dim, dim == 2 ? "x y" : "x y z");
       std::fputs(out.c_str(), stdout);
       return report(d);
