@@ -42,7 +42,7 @@ const ErrorCase kErrorCases[] = {
     {"bad_char_ctrl",
      "scene = sphere(1)\x01"";\n",
      "bad.sdfr:1:18: error: unexpected character `\\x01`\n"
-     "    1 | scene = sphere(1)\x01"";\n"
+     "    1 | scene = sphere(1)?;\n"
      "      |                  ^\n",
      65},
     {"unterminated_string",

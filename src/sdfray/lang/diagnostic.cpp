@@ -31,6 +31,10 @@ std::string Diagnostic::format() const {
       if (begin + kWindow < static_cast<int>(source_line.size())) shown += "...";
       n = std::max(1, std::min(n, static_cast<int>(shown.size()) - c + 1));
     }
+    // Control characters (a NUL would end the message where it is printed) show as `?`, one
+    // column each, so the caret stays under its character.
+    for (char& ch : shown)
+      if ((static_cast<unsigned char>(ch) < 0x20 && ch != '\t') || ch == '\x7f') ch = '?';
     out += fmt::format("{} | {}\n", gutter, shown);
     // Tabs in the line keep their width in the caret line.
     std::string pad;
