@@ -25,13 +25,7 @@ int run_check(const CheckOptions& o) {
     if (eq == std::string::npos || eq == 0) return report_usage("--set takes key=value, got `" + kv + "`");
     if (auto err = apply_setting(scene, kv.substr(0, eq), kv.substr(eq + 1))) return report(*err);
   }
-  if (scene.dim == 3)
-    if (auto why = camera_problem(scene.camera)) {
-      Diagnostic d;
-      d.file = scene.source_name;
-      d.message = *why;
-      return report(d);
-    }
+  if (auto d = camera_diagnostic(scene)) return report(*d);
   try {
     CheckReport rep = check_scene(scene);
     std::string out = o.json ? report_json(rep) + "\n" : format_report(rep);

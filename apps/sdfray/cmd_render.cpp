@@ -123,13 +123,7 @@ int run_render(const RenderCliOptions& o) {
   }
   for (const auto& [k, v] : overrides)
     if (auto err = apply_setting(scene, k, v)) return report(*err);
-  if (scene.dim == 3)
-    if (auto why = camera_problem(scene.camera)) {
-      Diagnostic d;
-      d.file = scene.source_name;
-      d.message = *why;
-      return report(d);
-    }
+  if (auto d = camera_diagnostic(scene)) return report(*d);
   // LLVM starts while the field is checked, for renders big enough to be compiled.
   const double pixel_samples = static_cast<double>(scene.render.width) * scene.render.height * scene.render.samples;
   if (!o.no_jit && (o.jit || pixel_samples >= 262144.0)) jit_warm_up();

@@ -49,6 +49,16 @@ Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e) {
   return d;
 }
 
+std::optional<Diagnostic> camera_diagnostic(const Scene& scene) {
+  if (scene.dim != 3) return std::nullopt;
+  auto why = camera_problem(scene.camera);
+  if (!why) return std::nullopt;
+  Diagnostic d;
+  d.file = scene.source_name;
+  d.message = *why;
+  return d;
+}
+
 int report_usage(const std::string& message) {
   std::fputs(fmt::format("sdfray: error: {}\n", message).c_str(), stderr);
   return kExitUsage;

@@ -2,6 +2,7 @@
 // with the documented exit codes.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "sdfray/check/lipschitz.hpp"
@@ -17,5 +18,7 @@ int report_usage(const std::string& message);
 // The diagnostic of a field too steep for relaxation "auto" (prepare_marching), at the node
 // most responsible, with its source line when the scene's file can be read again.
 Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e);
+// A 3D scene's camera that gives no view (camera_problem), as a diagnostic (exit 65).
+std::optional<Diagnostic> camera_diagnostic(const Scene& scene);
 
 }  // namespace sdfray::cli
