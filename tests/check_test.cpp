@@ -120,5 +120,21 @@ TEST(Check, AnExactSceneNeedsNoChange) {
   EXPECT_NE(cli.out.find("\"verdict\": \"over-estimating\""), std::string::npos) << cli.out;
 }
 
+// A 2D scene is a picture of the plane: its field is judged, and there is nothing to trace.
+TEST(Check, A2DSceneHasNoTrace) {
+  Scene s = test::must_load("scene = circle(1).scale([2, 1]);");
+  ASSERT_EQ(s.dim, 2);
+  CheckReport r = check_scene(s);
+  EXPECT_EQ(r.dim, 2);
+  EXPECT_TRUE(r.fine());
+  EXPECT_EQ(r.width, 0);
+  const std::string text = format_report(r);
+  EXPECT_NE(text.find("\ntrace     none: a 2D scene is a picture of the plane, one sample of the field per pixel (no rays)\n"),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("steps "), std::string::npos) << text;
+  EXPECT_NE(report_json(r).find("\"trace\": null"), std::string::npos) << report_json(r);
+}
+
 }  // namespace
 }  // namespace sdfray

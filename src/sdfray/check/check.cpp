@@ -68,7 +68,10 @@ CheckReport check_scene(const Scene& scene) {
   else
     r.verdict = exact ? "exact" : "bound";
 
-  // The trace, with the scene's own settings.
+  // The trace, with the scene's own settings (a 2D scene is a picture of the plane, each
+  // pixel one sample of the field: no rays, no steps, nothing to trace).
+  r.dim = scene.dim;
+  if (scene.dim == 2) return r;
   MarchingField field = prepare_marching(scene);
   r.relaxation = field.relaxation;
   RenderStats st = trace(scene, &r.width, &r.height);
@@ -117,6 +120,11 @@ std::string format_report(const CheckReport& r) {
   if (r.measured_ratio > 1.002f) s += fmt::format(" at ({:.3g}, {:.3g}, {:.3g})", r.worst_at.x, r.worst_at.y, r.worst_at.z);
   s += "\n";
   if (!r.culprit.empty() && r.verdict == "over-estimating") s += fmt::format("blame     {}\n", r.culprit);
+  if (r.dim == 2) {
+    s += "trace     none: a 2D scene is a picture of the plane, one sample of the field per pixel (no rays)\n";
+    s += "advice    none: no settings of the marcher apply to a 2D picture\n";
+    return s;
+  }
   s += fmt::format("trace     {} x {} with k = {:.4g}: hit {:.2f} %, max distance {:.2f} %, max steps {:.2f} %\n", r.width,
                    r.height, r.relaxation, 100 * r.share[0], 100 * r.share[1], 100 * r.share[2]);
   s += fmt::format("steps     {:.2f} per ray; {} rays out of steps, {} ended inside a surface\n", r.mean_steps,
@@ -137,7 +145,9 @@ std::string report_json(const CheckReport& r) {
   j["measured_ratio"] = r.measured_ratio;
   j["worst_at"] = {r.worst_at.x, r.worst_at.y, r.worst_at.z};
   j["culprit"] = r.culprit;
-  j["trace"] = {{"width", r.width}, {"height", r.height}, {"relaxation", r.relaxation},
+  j["dim"] = r.dim;
+  if (r.dim == 2) j["trace"] = nullptr;  // (no rays: a picture of the plane)
+  else j["trace"] = {{"width", r.width}, {"height", r.height}, {"relaxation", r.relaxation},
                 {"hit", r.share[0]}, {"max_distance", r.share[1]}, {"max_steps", r.share[2]},
                 {"mean_steps", r.mean_steps}, {"max_steps_rays", r.max_steps_rays}, {"ended_inside", r.ended_inside}};
   j["advice"] = nlohmann::json::array();

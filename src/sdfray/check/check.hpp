@@ -21,7 +21,8 @@ struct CheckReport {
   vec3 worst_at{0, 0, 0};          // where that ratio was seen
   std::string verdict;             // "exact", "bound", "over-estimating"
   std::string culprit;             // the node to blame: "twist at 4:12"
-  // The trace.
+  // The trace (3D only: a 2D scene has no rays).
+  int dim = 3;
   int width = 0, height = 0;
   float relaxation = 1.f;          // the k traced with
   double share[3] = {0, 0, 0};     // hit, max distance, max steps
