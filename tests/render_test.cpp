@@ -438,6 +438,15 @@ TEST(RenderCli, UnrenderableInputsAreErrors) {
             std::string::npos)
       << layer.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "z.png") || std::filesystem::exists(dir / "z-depth.png"));
+  // A setting of the other dimension's block would change nothing.
+  auto view = test::run(cli() + " render " + scene + " --set center=[1,1] -o " + (dir / "v.png").string());
+  EXPECT_EQ(view.status, 64) << view.out;
+  EXPECT_NE(view.out.find("--set: error: `center` is a setting of the view block, for 2D scenes; "), std::string::npos)
+      << view.out;
+  auto eye = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis/union_2d.sdfr --set eye=[1,1,1] -o " +
+                       (dir / "e.png").string());
+  EXPECT_EQ(eye.status, 64) << eye.out;
+  EXPECT_NE(eye.out.find("`eye` is a setting of the camera block, for 3D scenes; "), std::string::npos) << eye.out;
   // An extension in capitals is the same format.
   auto upper = test::run(cli() + " render " + scene + " --width 16 --height 9 -o " + (dir / "c.PNG").string());
   EXPECT_EQ(upper.status, 0) << upper.out;

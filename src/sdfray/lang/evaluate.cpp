@@ -903,9 +903,24 @@ LoadResult load_scene_file(const std::string& path, const LoadOptions& opts) {
 }
 
 std::optional<Diagnostic> apply_setting(Scene& scene, const std::string& key, const std::string& value) {
-  // The override is read as the one-setting block `render { key: value }` (or camera, view),
-  // so that it is checked exactly as in a file.
-  const char* blocks[] = {"render", "camera", "view"};
+  // The override is read as the one-setting block `render { key: value }` (or camera, view:
+  // the block the key belongs to), so that it is checked exactly as in a file.
+  std::vector<const char*> blocks = {"render", "camera", "view"};
+  const bool camera_key = key == "eye" || key == "target" || key == "up" || key == "fov";
+  const bool view_key = key == "center" || key == "size";
+  if (camera_key || view_key) {
+    // (A camera setting on a 2D scene, or a view's on a 3D one, would change nothing.)
+    if ((camera_key && scene.dim == 2) || (view_key && scene.dim == 3)) {
+      Diagnostic d;
+      d.file = "--set";
+      d.message = fmt::format("`{}` is a setting of the {} block, for {} scenes; {} is {}D", key,
+                              camera_key ? "camera" : "view", camera_key ? "3D" : "2D",
+                              scene.source_name.empty() ? std::string("the scene") : scene.source_name, scene.dim);
+      d.exit_code = kExitUsage;
+      return d;
+    }
+    blocks = {camera_key ? "camera" : "view"};
+  }
   std::optional<Diagnostic> first_error;
   for (const char* block : blocks) {
     std::string text = fmt::format("{} {{ {}: {} }}", block, key, value);
