@@ -649,6 +649,18 @@ const ErrorCase kErrorCases[] = {
      "    1 | scene = sphere(1).scale(0);\n"
      "      |                         ^\n",
      65},
+    {"negative_radius",
+     "scene = sphere(-1);\n",
+     "bad.sdfr:1:16: error: `sphere`'s radius `r` must be >= 0, got -1\n"
+     "    1 | scene = sphere(-1);\n"
+     "      |                ^\n",
+     65},
+    {"negative_half_size",
+     "scene = box([1, -1, 1]);\n",
+     "bad.sdfr:1:13: error: `box`'s half-size `b` must be >= 0, got a negative component\n"
+     "    1 | scene = box([1, -1, 1]);\n"
+     "      |             ^\n",
+     65},
     {"scale_subnormal",
      "scene = sphere(1).scale(1e-40);\n",
      "bad.sdfr:1:25: error: `.scale`'s factor must be in [1e-30, 1e30], got 1e-40\n"

@@ -3,6 +3,7 @@
 // shape methods (transforms and operators).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -227,6 +228,25 @@ Value call_primitive(Evaluator& ev, const Ast& call, const std::vector<const Pri
     }
     if (chosen->name == "plane" && params[0] == 0.f && params[1] == 0.f && params[2] == 0.f)
       ev.fail(b.locs[0], "`plane`'s normal `n` must not be the zero vector");
+    // Sizes are not negative (a negative radius would turn the shape inside out, as the
+    // CSG-JSON import refuses it too).
+    {
+      size_t at = 0;
+      for (size_t i = 0; i < chosen->params.size(); ++i) {
+        const ParamSpec& p = chosen->params[i];
+        const int width = param_width(p.type);
+        static constexpr std::string_view kSizes[] = {"radius",       "half-size",     "semi-axes",
+                                                      "major radius", "minor radius",  "outer radius",
+                                                      "rounding radius", "half-height", "half-thickness"};
+        const bool size = std::find(std::begin(kSizes), std::end(kSizes), p.meaning) != std::end(kSizes);
+        if (width <= 0) break;  // (a list: the parameters after it are not sizes here)
+        for (int k = 0; size && b.has(i) && k < width; ++k)
+          if (params[at + static_cast<size_t>(k)] < 0.f)
+            ev.fail(b.locs[i], fmt::format("`{}`'s {} `{}` must be >= 0, got {}", chosen->name, p.meaning, p.name,
+                                           width == 1 ? fmt::format("{}", params[at]) : std::string("a negative component")));
+        at += static_cast<size_t>(width);
+      }
+    }
     ev.count_shape();
     return Value::of_shape(make_primitive(chosen, std::move(params), {call.loc.line, call.loc.col}));
   }
