@@ -114,7 +114,7 @@ std::vector<Token> lex(const SourceFile& src) {
     for (const char* p : kTwo) {
       if (s.compare(i, 2, p) == 0) {
         t.kind = Tok::Punct;
-        t.text.assign(p, 2);
+        t.text = std::string(p, 2);  // (assign(p, 2) set off GCC 12's false -Wmaybe-uninitialized)
         t.loc.length = 2;
         advance(2);
         matched = true;

@@ -265,7 +265,7 @@ class Parser {
     for (const char* op : kOps) {
       if (is(op)) {
         auto n = node(AstKind::Binary, next().loc);
-        n->text = op;
+        n->text = std::string(op);  // (`= op` set off GCC 12's false -Wrestrict)
         n->items.push_back(std::move(l));
         n->items.push_back(additive());
         for (const char* op2 : kOps)
