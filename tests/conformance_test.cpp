@@ -883,7 +883,13 @@ TEST(Conformance, CappedTapesComputeTheCappedField) {
 // instruction: every opcode as op(x, y, z) and op(x, x, z) (the squares) on random boxes with
 // awkward ends, random composed tapes, and random scenes of min, max and smooth unions.
 std::string show_iv(const Interval& r) {
-  return "[" + show(r.lo) + ", " + show(r.hi) + "]" + (r.maybe_nan ? " nan" : "");
+  // (Appended piece by piece: "[" + a string set off GCC 12's false -Wrestrict.)
+  std::string s = "[";
+  s += show(r.lo);
+  s += ", ";
+  s += show(r.hi);
+  s += r.maybe_nan ? "] nan" : "]";
+  return s;
 }
 bool same_iv(const Interval& a, const Interval& b) {
   return std::bit_cast<uint32_t>(a.lo) == std::bit_cast<uint32_t>(b.lo) &&

@@ -76,7 +76,7 @@ std::string canonical(const Tape& t) {
     if (info.arity >= 3) out += " " + name[in.c];
     if (in.op == Op::Material) out += " #" + std::to_string(static_cast<int>(in.imm));
     if (in.op == Op::AddImm || in.op == Op::Dist3) {
-      char buf[64];
+      char buf[96];  // (four %.9g: up to 69 bytes)
       std::snprintf(buf, sizeof buf, " %.9g", in.imm);
       if (in.op == Op::Dist3)
         std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g %.9g", offset_of(in, 0), offset_of(in, 1), offset_of(in, 2), in.imm);
