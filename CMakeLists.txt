@@ -40,6 +40,7 @@ add_library(sdfray_core STATIC
   src/sdfray/lang/evaluate.cpp
   src/sdfray/lang/builtins.cpp
   src/sdfray/util/bigstack.cpp
+  src/sdfray/util/memory.cpp
   src/sdfray/eval/batch.cpp
   src/sdfray/eval/jit.cpp
   src/sdfray/eval/spatial.cpp

@@ -68,7 +68,8 @@ std::string canonical(const Tape& t) {
       name[i] = buf;
       continue;
     }
-    name[i] = "v" + std::to_string(n++);
+    name[i] = std::string("v");
+    name[i] += std::to_string(n++);
     const OpInfo& info = op_info(in.op);
     out += name[i] + " = " + std::string(info.text);
     if (info.arity >= 1) out += " " + name[in.a];

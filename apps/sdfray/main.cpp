@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "sdfray/lang/diagnostic.hpp"
+#include "sdfray/util/memory.hpp"
 
 namespace {
 
@@ -29,6 +30,7 @@ std::string version_text() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  sdfray::tune_heap_for_rendering();
   CLI::App app{"sdfray: signed distance fields, sphere-traced.\n"};
   app.footer(
       "Exit codes: 0 success; 64 bad usage; 65 error in the scene or its input data; 66 a file is "
