@@ -672,7 +672,7 @@ Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre) 
 
 // The cells' chains of unions of spheres (eval/batch.hpp, run_chain): the cell tapes of a
 // chain of smooth unions and of one of mins, specialised over boxes along it, capped and not,
-// are chains, and run_chain (its AVX code and its portable loops) gives TapeRunner's and the
+// are chains, and run_chain (its AVX or AVX-512 code and its portable loops) gives TapeRunner's and the
 // point evaluator's floats at points in and around each box and at awkward points, for every
 // number of lanes up to 40. Tapes of other shapes are not chains.
 TEST(Conformance, SphereChainsRunAsTheirTapes) {
@@ -706,7 +706,7 @@ TEST(Conformance, SphereChainsRunAsTheirTapes) {
         x[i] = gen.u(bx.lo, bx.hi), y[i] = gen.u(by.lo, by.hi), z[i] = gen.u(bz.lo, bz.hi);
         if (i % 7 == 3) x[i] = awk[static_cast<size_t>(gen.pick(static_cast<int>(awk.size())))];
       }
-      for (int n : {1, 3, 8, 9, 16, 17, 40}) {
+      for (int n : {1, 3, 8, 9, 16, 17, 31, 32, 33, 40}) {
         runner.eval(cell, x, y, z, n, run_out);
         std::fill(avx, avx + 40, -7.f);
         std::fill(portable, portable + 40, -7.f);
@@ -729,7 +729,7 @@ TEST(Conformance, SphereChainsRunAsTheirTapes) {
   }
   EXPECT_EQ(chains, 120);
   EXPECT_GT(spheres, 120 * 4);  // most cells keep several spheres
-  EXPECT_EQ(compared, 120 * (1 + 3 + 8 + 9 + 16 + 17 + 40));
+  EXPECT_EQ(compared, 120 * (1 + 3 + 8 + 9 + 16 + 17 + 31 + 32 + 33 + 40));
   // Not chains: a join with the running value second, blends of two sizes, min and smooth
   // minimums mixed, another op, a dist3 used twice; the index list is left as it was.
   auto tape_of = [](std::vector<Instr> code) {

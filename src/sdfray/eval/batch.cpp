@@ -556,6 +556,79 @@ void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, co
   }
 }
 #endif
+#if defined(__AVX512F__)
+// chain_avx in 512-bit registers, sixteen lanes at a time (the same operations, so the same
+// floats; a partial block by the lanes' masks). Where a core runs 512-bit operations at full
+// width, a call of up to sixteen points is one block instead of two.
+inline __m512 dist16(const Instr& in, __m512 x, __m512 y, __m512 z) {
+  const __m512 dx = _mm512_add_ps(x, _mm512_set1_ps(offset_of(in, 0))),
+               dy = _mm512_add_ps(y, _mm512_set1_ps(offset_of(in, 1))),
+               dz = _mm512_add_ps(z, _mm512_set1_ps(offset_of(in, 2)));
+  const __m512 q = _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
+  // (maskz with every lane: GCC 12 warns of _mm512_sqrt_ps's undefined pass-through operand)
+  return _mm512_add_ps(_mm512_maskz_sqrt_ps(static_cast<__mmask16>(0xffff), q), _mm512_set1_ps(in.imm));
+}
+inline __m512 min16(__m512 a, __m512 b) {
+  const __m512 m = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(a, b, _CMP_UNORD_Q), m, _mm512_set1_ps(kNaN));
+}
+inline __m512 smooth16(__m512 a, __m512 b, __m512 k) {
+  const __m512 zero = _mm512_setzero_ps();
+  const __m512 e = _mm512_sub_ps(k, _mm512_abs_ps(_mm512_sub_ps(a, b)));
+  const __m512 g = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(zero, e, _CMP_GT_OQ), e, zero);  // 0 > e ? 0 : e
+  const __m512 h = _mm512_div_ps(g, k);
+  const __m512 m = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  const __m512 hk = _mm512_mul_ps(_mm512_mul_ps(h, h), k);
+  const __m512 r = _mm512_fmadd_ps(_mm512_sub_ps(_mm512_setzero_ps(), hk), _mm512_set1_ps(0.25f), m);
+  return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(r, r, _CMP_UNORD_Q), r, _mm512_set1_ps(kNaN));
+}
+inline __m512 smooth16_far(__m512 a, __m512 b, __m512 k) {
+  const __mmask16 far = _mm512_cmp_ps_mask(_mm512_abs_ps(_mm512_sub_ps(a, b)), k, _CMP_GE_OQ);
+  if (far == 0xffff) return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  return smooth16(a, b, k);
+}
+template <bool kSmoothJoin>
+void chain_avx512(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
+                  const float* z, int n, float* out) {
+  const Instr* code = tape.code.data();
+  const uint32_t* idx = dist3 + c.first;
+  const __m512 k = _mm512_set1_ps(c.k);
+  auto mask = [&](int from) {
+    return n - from >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << (n - from)) - 1u);
+  };
+  auto load = [&](const float* p, int from) { return _mm512_maskz_loadu_ps(mask(from), p + from); };
+  auto store = [&](int from, __m512 v) { _mm512_mask_storeu_ps(out + from, mask(from), v); };
+  for (int o0 = 0; o0 < n; o0 += 32) {
+    const int o1 = o0 + 16;
+    const __m512 x0 = load(x, o0), y0 = load(y, o0), z0 = load(z, o0);
+    if (o1 >= n) {
+      __m512 a0 = dist16(code[idx[0]], x0, y0, z0);
+      for (uint32_t j = 1; j < c.count; ++j) {
+        const __m512 d0 = dist16(code[idx[j]], x0, y0, z0);
+        if constexpr (kSmoothJoin) a0 = smooth16_far(a0, d0, k);
+        else a0 = min16(a0, d0);
+      }
+      if (c.capped) a0 = min16(a0, _mm512_set1_ps(c.cap));
+      store(o0, a0);
+      break;
+    }
+    const __m512 x1 = load(x, o1), y1 = load(y, o1), z1 = load(z, o1);
+    __m512 a0 = dist16(code[idx[0]], x0, y0, z0), a1 = dist16(code[idx[0]], x1, y1, z1);
+    for (uint32_t j = 1; j < c.count; ++j) {
+      const Instr& in = code[idx[j]];
+      const __m512 d0 = dist16(in, x0, y0, z0), d1 = dist16(in, x1, y1, z1);
+      if constexpr (kSmoothJoin) a0 = smooth16_far(a0, d0, k), a1 = smooth16_far(a1, d1, k);
+      else a0 = min16(a0, d0), a1 = min16(a1, d1);
+    }
+    if (c.capped) {
+      const __m512 cap = _mm512_set1_ps(c.cap);
+      a0 = min16(a0, cap), a1 = min16(a1, cap);
+    }
+    store(o0, a0);
+    store(o1, a1);
+  }
+}
+#endif
 }  // namespace
 
 void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3, const float* x, const float* y,
@@ -563,6 +636,11 @@ void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3
   if (n <= 0 || chain.join == SphereChain::kNone) return;
 #if defined(__AVX2__) && defined(__FMA__)
   if (!portable) {
+#if defined(__AVX512F__)
+    if (chain.join == SphereChain::kSmooth) chain_avx512<true>(tape, chain, dist3, x, y, z, n, out);
+    else chain_avx512<false>(tape, chain, dist3, x, y, z, n, out);
+    return;
+#endif
     if (chain.join == SphereChain::kSmooth) chain_avx<true>(tape, chain, dist3, x, y, z, n, out);
     else chain_avx<false>(tape, chain, dist3, x, y, z, n, out);
     return;
