@@ -67,9 +67,20 @@ if(SDFRAY_HAS_STORE_DATA_RACES)
   set_property(SOURCE src/sdfray/render/render.cpp APPEND PROPERTY COMPILE_OPTIONS -fallow-store-data-races)
 endif()
 target_include_directories(sdfray_core PUBLIC src)
+# The compiled evaluator's LLVM side is a module of its own, loaded when a tape is first
+# compiled (eval/jit_module.hpp): the program itself does not link LLVM, whose shared library
+# cost every start 60 to 100 ms. It is built beside the program; the core also knows this
+# build's path to it (for the tests, in a folder of their own).
 if(SDFRAY_JIT AND TARGET sdfray_llvm)
-  target_link_libraries(sdfray_core PRIVATE sdfray_llvm)
-  set_property(SOURCE src/sdfray/eval/jit.cpp APPEND PROPERTY COMPILE_DEFINITIONS SDFRAY_HAVE_LLVM=1)
+  add_library(sdfray_jit MODULE src/sdfray/eval/jit_llvm.cpp src/sdfray/ir/opcodes.cpp)
+  target_include_directories(sdfray_jit PRIVATE src)
+  target_link_libraries(sdfray_jit PRIVATE sdfray_llvm sdfray_warnings)
+  set_target_properties(sdfray_jit PROPERTIES PREFIX "lib" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  set_property(SOURCE src/sdfray/eval/jit.cpp APPEND PROPERTY COMPILE_DEFINITIONS SDFRAY_HAVE_JIT_MODULE=1
+    "SDFRAY_JIT_MODULE_PATH=\"${CMAKE_BINARY_DIR}/libsdfray_jit.so\"")
+  target_link_libraries(sdfray_core PRIVATE ${CMAKE_DL_LIBS})
+  add_dependencies(sdfray_core sdfray_jit)
 endif()
 target_link_libraries(sdfray_core PUBLIC sdfray_warnings sdfray_deps)
 target_compile_definitions(sdfray_core PUBLIC SDFRAY_VERSION="${PROJECT_VERSION}"

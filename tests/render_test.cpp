@@ -10,6 +10,7 @@
 #include <iterator>
 #include <random>
 
+#include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
 #include "sdfray/eval/jit.hpp"
 #include "sdfray/render/render.hpp"
@@ -551,6 +552,72 @@ TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
               std::string::npos)
         << small.out;
   }
+}
+
+// The compiler is a module of its own (eval/jit_module.hpp), loaded on first use: a process
+// that renders without compiling never maps LLVM. (ctest runs each test in a process of its
+// own.)
+bool mapped(const std::string& name) {
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line))
+    if (line.find(name) != std::string::npos) return true;
+  return false;
+}
+
+std::string spheres_scene(int n, int width, int height) {
+  std::string text = "render { width: " + std::to_string(width) + ", height: " + std::to_string(height) +
+                     " }\ncamera { eye: [0, 1, -5], target: [0, 0, 0] }\nlight { direction: [-1, -2, 1] }\nscene = ";
+  for (int i = 0; i < n; ++i) {
+    const float a = 0.7f * static_cast<float>(i);
+    text += (i ? " | " : "") + std::string("sphere(0.2).translate([") + std::to_string(std::cos(a) * 1.5f) + ", " +
+            std::to_string(0.03f * static_cast<float>(i) - 1.f) + ", " + std::to_string(std::sin(a) * 1.5f) + "])";
+  }
+  return text + ";";
+}
+
+TEST(Jit, TheCompilerLoadsOnFirstUse) {
+  EXPECT_FALSE(mapped("libLLVM"));
+  EXPECT_FALSE(mapped("libsdfray_jit.so"));
+  // 70 spheres at 512 x 512: a render the spatial index prunes, so the whole tape is not
+  // compiled.
+  Scene s = must_load(spheres_scene(70, 512, 512));
+  const MarchingField f = prepare_marching(s);
+  RenderOptions o;
+  o.threads = 2;
+  EXPECT_FALSE(render_would_compile(s, f.tape, o));
+  RenderResult r = render_tape(s, f.tape, f.relaxation, o);
+  EXPECT_TRUE(r.stats.pruned);
+  EXPECT_FALSE(r.stats.jit);
+  EXPECT_GT(r.stats.reasons[0], 10000u);
+  EXPECT_FALSE(mapped("libLLVM"));
+  EXPECT_FALSE(mapped("libsdfray_jit.so"));
+  // A build with the compiler finds its module (beside the program, or where the build put
+  // it), and only then maps LLVM.
+  EXPECT_EQ(jit_built(), jit_configured());
+  EXPECT_EQ(mapped("libsdfray_jit.so"), jit_configured());
+  EXPECT_EQ(mapped("libLLVM"), jit_configured());
+}
+
+TEST(Jit, RendersSayWhetherTheyWillCompile) {
+  Scene small_tape = must_load(spheres_scene(3, 512, 512));
+  Scene big_tape = must_load(spheres_scene(70, 512, 512));
+  Scene few_pixels = must_load(spheres_scene(3, 511, 512));
+  const Tape a = prepare_marching(small_tape).tape, b = prepare_marching(big_tape).tape,
+             c = prepare_marching(few_pixels).tape;
+  RenderOptions o;
+  EXPECT_TRUE(render_would_compile(small_tape, a, o));   // 262,144 samples, a short tape
+  EXPECT_FALSE(render_would_compile(big_tape, b, o));    // pruned
+  EXPECT_FALSE(render_would_compile(few_pixels, c, o));  // 261,632 samples
+  o.prune = RenderOptions::Prune::Off;
+  EXPECT_TRUE(render_would_compile(big_tape, b, o));
+  o.jit = RenderOptions::Jit::On;
+  EXPECT_TRUE(render_would_compile(few_pixels, c, o));
+  o.jit = RenderOptions::Jit::Off;
+  EXPECT_FALSE(render_would_compile(small_tape, a, o));
+  o.jit = RenderOptions::Jit::Auto;
+  o.prune = RenderOptions::Prune::On;
+  EXPECT_FALSE(render_would_compile(small_tape, a, o));
 }
 
 TEST(RenderCli, SetOverridesCameraAndRenderSettings) {

@@ -124,9 +124,6 @@ int run_render(const RenderCliOptions& o) {
   for (const auto& [k, v] : overrides)
     if (auto err = apply_setting(scene, k, v)) return report(*err);
   if (auto d = camera_diagnostic(scene)) return report(*d);
-  // LLVM starts while the field is checked, for renders big enough to be compiled.
-  const double pixel_samples = static_cast<double>(scene.render.width) * scene.render.height * scene.render.samples;
-  if (!o.no_jit && (o.jit || pixel_samples >= 262144.0)) jit_warm_up();
   MarchingField field;
   try {
     field = prepare_marching(scene);
@@ -162,6 +159,9 @@ int run_render(const RenderCliOptions& o) {
   ro.prune = o.no_prune ? RenderOptions::Prune::Off : o.prune ? RenderOptions::Prune::On : RenderOptions::Prune::Auto;
   ro.free_space = !o.no_free_space;
   ro.jit = o.no_jit ? RenderOptions::Jit::Off : o.jit ? RenderOptions::Jit::On : RenderOptions::Jit::Auto;
+  // The compiler (its module and LLVM) loads on a thread of its own while the outputs are
+  // checked and the render starts, where the render will compile the tape.
+  if (render_would_compile(scene, tape, ro)) jit_warm_up();
   const bool bar = !o.quiet && isatty(2);
   int last_shown = -1;
   if (bar) {

@@ -1,322 +1,89 @@
 #include "sdfray/eval/jit.hpp"
 
-#include <chrono>
-
-#include "sdfray/math/scalar.hpp"
-
-#if SDFRAY_HAVE_LLVM
-#include <llvm/ExecutionEngine/Orc/JITTargetMachineBuilder.h>
-#include <llvm/ExecutionEngine/Orc/LLJIT.h>
-#include <llvm/ExecutionEngine/Orc/ThreadSafeModule.h>
-#include <llvm/IR/IRBuilder.h>
-#include <llvm/IR/Intrinsics.h>
-#include <llvm/IR/LLVMContext.h>
-#include <llvm/IR/Module.h>
-#include <llvm/IR/Verifier.h>
-#include <llvm/Support/TargetSelect.h>
-#include <llvm/Support/raw_ostream.h>
-
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <thread>
+#include <vector>
+
+#include "sdfray/eval/jit_module.hpp"
+
+#ifndef SDFRAY_HAVE_JIT_MODULE
+#define SDFRAY_HAVE_JIT_MODULE 0
+#endif
+#if SDFRAY_HAVE_JIT_MODULE
+#include <dlfcn.h>
+#include <unistd.h>
 #endif
 
 namespace sdfray {
 
-#if SDFRAY_HAVE_LLVM
-
-// One JIT for the process (starting one costs more than compiling a tape); each kernel's code
-// is a module of its own, removed with the kernel.
+// Each kernel's code is a module of its own in the process's one JIT, removed with the kernel.
 struct JitKernel::Impl {
-  llvm::orc::ResourceTrackerSP tracker, slots_tracker;
+  void* tracker = nullptr;
+  void* slots_tracker = nullptr;
   std::string name;
 };
 
 namespace {
-std::mutex g_mutex;  // guards g_jit and every use of it
-std::unique_ptr<llvm::orc::LLJIT> g_jit;
-std::string g_jit_error;
-}  // namespace
 
-JitKernel::~JitKernel() {
-  if (!impl_) return;
-  std::lock_guard<std::mutex> lock(g_mutex);
-  if (impl_->tracker) llvm::consumeError(impl_->tracker->remove());
-  if (impl_->slots_tracker) llvm::consumeError(impl_->slots_tracker->remove());
-}
-
-bool jit_built() { return true; }
-
-namespace {
-
-std::once_flag g_init;
-bool g_init_ok = false;
+std::mutex g_mutex;  // guards every call into the module but start()
+std::once_flag g_load_once;
+const JitModule* g_module = nullptr;
+std::string g_load_error;
 std::atomic<unsigned> g_serial{0};
 
-// Builds the IR of one tape over one block of 16 lanes, each instruction one vector
-// operation (a few for min, max, sign, smooth-min, sin and cos).
-class Emitter {
- public:
-  static constexpr size_t kLongTape = 400, kChunk = 64;
-  Emitter(llvm::LLVMContext& ctx, llvm::Module& m) : ctx_(ctx), m_(m), b_(ctx) {
-    f32_ = llvm::Type::getFloatTy(ctx);
-    vec_ = llvm::FixedVectorType::get(f32_, JitKernel::kBlock);
-    i32v_ = llvm::FixedVectorType::get(llvm::Type::getInt32Ty(ctx), JitKernel::kBlock);
+#if SDFRAY_HAVE_JIT_MODULE
+// Where the module may be: beside the running program, then where this build put it.
+std::vector<std::string> module_paths() {
+  std::vector<std::string> paths;
+  char exe[4096];
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n > 0) {
+    std::string dir(exe, static_cast<size_t>(n));
+    const size_t slash = dir.rfind('/');
+    if (slash != std::string::npos) paths.push_back(dir.substr(0, slash + 1) + "libsdfray_jit.so");
   }
+  paths.emplace_back(SDFRAY_JIT_MODULE_PATH);
+  return paths;
+}
+#endif
 
-  // `with_slots`: the function takes two more arguments, a slot array and its stride, and
-  // stores every non-constant instruction's lanes at slots[index * stride + lane].
-  llvm::Function* emit(const Tape& tape, const std::string& name, bool with_slots) {
-    llvm::Type* ptr = llvm::PointerType::getUnqual(f32_);
-    llvm::Type* i64 = llvm::Type::getInt64Ty(ctx_);
-    std::vector<llvm::Type*> params{ptr, ptr, ptr, ptr, i64};
-    if (with_slots) params.insert(params.end(), {ptr, i64});
-    auto* fty = llvm::FunctionType::get(llvm::Type::getVoidTy(ctx_), params, false);
-    fn_ = llvm::Function::Create(fty, llvm::Function::ExternalLinkage, name, m_);
-    fn_->addFnAttr("min-legal-vector-width", "512");
-    fn_->addFnAttr("prefer-vector-width", "512");
-    fn_->addFnAttr(llvm::Attribute::NoUnwind);
-    // Long tapes: LLVM's optimising code generator grows faster than linearly with a basic
-    // block's length (scheduling, above all). They are compiled without optimisation, in
-    // blocks of kChunk instructions, which keeps compiling linear (about 50 us an instruction).
-    const bool long_tape = tape.code.size() > kLongTape;
-    if (long_tape || with_slots) {
-      fn_->addFnAttr(llvm::Attribute::OptimizeNone);
-      fn_->addFnAttr(llvm::Attribute::NoInline);
-    }
-    llvm::Value* args[7];
-    int k = 0;
-    for (llvm::Argument& a : fn_->args()) args[k++] = &a;
-
-    // One block of 16 lanes per call (the caller loops): a loop here would let LLVM hoist the
-    // constants into registers, and with more of them than registers it spills them all.
-    auto* entry = llvm::BasicBlock::Create(ctx_, "entry", fn_);
-    b_.SetInsertPoint(entry);
-    // Spill slots for the calls out.
-    slot_a_ = b_.CreateAlloca(vec_, nullptr, "a");
-    slot_b_ = b_.CreateAlloca(vec_, nullptr, "b");
-    slot_o_ = b_.CreateAlloca(vec_, nullptr, "o");
-    llvm::Value* off = llvm::ConstantInt::get(i64, 0);
-    auto load = [&](llvm::Value* base) {
-      return b_.CreateAlignedLoad(vec_, vector_at(base, off), llvm::MaybeAlign(4));
-    };
-    std::vector<llvm::Value*> v(tape.code.size(), nullptr);
-    auto store_slot = [&](size_t n) {
-      if (!with_slots || tape.code[n].op == Op::Const) return;
-      llvm::Value* at = b_.CreateAdd(b_.CreateMul(llvm::ConstantInt::get(i64, n), args[6]), off);
-      b_.CreateAlignedStore(v[n], vector_at(args[5], at), llvm::MaybeAlign(4));
-    };
-    llvm::Value* point[3] = {nullptr, nullptr, nullptr};
-    for (size_t n = 0; n < tape.code.size(); ++n) {
-      // (At the top, so that no kind of instruction skips it.)
-      if (long_tape && n > 0 && n % kChunk == 0) {
-        auto* next = llvm::BasicBlock::Create(ctx_, "chunk", fn_);
-        b_.CreateBr(next);
-        b_.SetInsertPoint(next);
-      }
-      const Instr& in = tape.code[n];
-      const int arity = op_info(in.op).arity;
-      llvm::Value* a = arity >= 1 ? v[in.a] : nullptr;
-      llvm::Value* bb = arity >= 2 ? v[in.b] : nullptr;
-      llvm::Value* c = arity >= 3 ? v[in.c] : nullptr;
-      if (in.op == Op::VarX || in.op == Op::VarY || in.op == Op::VarZ) {
-        const int axis = static_cast<int>(in.op) - static_cast<int>(Op::VarX);
-        if (!point[axis]) point[axis] = load(args[axis]);
-        v[n] = point[axis];
-        store_slot(n);
+// The module, loaded once (g_module, or null with g_load_error).
+void load_module() {
+  std::call_once(g_load_once, [] {
+#if SDFRAY_HAVE_JIT_MODULE
+    std::string tried;
+    for (const std::string& path : module_paths()) {
+      void* lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+      if (!lib) {
+        const char* e = dlerror();
+        tried += "\n  " + path + ": " + (e ? e : "not loaded");
         continue;
       }
-      if (in.op == Op::Dist3) {  // |p + o| + r, as apply_dist3 rounds it
-        llvm::Value* d[3];
-        for (int axis = 0; axis < 3; ++axis) {
-          if (!point[axis]) point[axis] = load(args[axis]);
-          d[axis] = b_.CreateFAdd(point[axis], splat(offset_of(in, axis)));
-        }
-        llvm::Value* sq = fma(d[0], d[0], fma(d[1], d[1], b_.CreateFMul(d[2], d[2])));
-        v[n] = b_.CreateFAdd(intrinsic(llvm::Intrinsic::sqrt, {sq}), splat(in.imm));
-        store_slot(n);
-        continue;
+      auto entry = reinterpret_cast<const JitModule* (*)()>(dlsym(lib, "sdfray_jit_module"));
+      const JitModule* m = entry ? entry() : nullptr;
+      if (m && m->abi == kJitModuleAbi) {
+        g_module = m;
+        return;
       }
-      v[n] = op(in, a, bb, c);
-      store_slot(n);
+      tried += "\n  " + path + ": " + (m ? "a module of another build" : "not sdfray's module");
     }
-
-    llvm::Value* result = v.empty() ? splat(0.f) : v.back();
-    b_.CreateAlignedStore(result, vector_at(args[3], off), llvm::MaybeAlign(4));
-    b_.CreateRetVoid();
-    return fn_;
-  }
-
- private:
-  // &base[off] as a pointer to a vector of 16 floats.
-  llvm::Value* vector_at(llvm::Value* base, llvm::Value* off) {
-    return b_.CreatePointerCast(b_.CreateGEP(f32_, base, off), llvm::PointerType::getUnqual(vec_));
-  }
-  llvm::Constant* splat(float x) { return llvm::ConstantFP::get(vec_, static_cast<double>(x)); }
-  llvm::Value* intrinsic(llvm::Intrinsic::ID id, std::initializer_list<llvm::Value*> args) {
-    return b_.CreateIntrinsic(id, {vec_}, llvm::ArrayRef<llvm::Value*>(args.begin(), args.size()));
-  }
-  llvm::Value* fma(llvm::Value* a, llvm::Value* b, llvm::Value* c) { return intrinsic(llvm::Intrinsic::fma, {a, b, c}); }
-  llvm::Value* floor(llvm::Value* a) { return intrinsic(llvm::Intrinsic::floor, {a}); }
-  // min and max as scalar.hpp defines them: NaN if either is NaN.
-  llvm::Value* min(llvm::Value* a, llvm::Value* b) {
-    llvm::Value* m = b_.CreateSelect(b_.CreateFCmpOLT(b, a), b, a);
-    return b_.CreateSelect(b_.CreateFCmpUNO(a, b), splat(std::numeric_limits<float>::quiet_NaN()), m);
-  }
-  llvm::Value* max(llvm::Value* a, llvm::Value* b) {
-    llvm::Value* m = b_.CreateSelect(b_.CreateFCmpOGT(b, a), b, a);
-    return b_.CreateSelect(b_.CreateFCmpUNO(a, b), splat(std::numeric_limits<float>::quiet_NaN()), m);
-  }
-  llvm::Value* boolean(llvm::Value* cond) { return b_.CreateSelect(cond, splat(1.f), splat(0.f)); }
-
-  // The interpreter's lanes for `op`, through sdfray_lanes16.
-  llvm::Value* call_out(Op op, llvm::Value* a, llvm::Value* b) {
-    llvm::Type* ptr = llvm::PointerType::getUnqual(f32_);
-    llvm::Type* i32 = llvm::Type::getInt32Ty(ctx_);
-    auto* fty = llvm::FunctionType::get(llvm::Type::getVoidTy(ctx_), {i32, ptr, ptr, ptr}, false);
-    llvm::Value* callee = b_.CreateIntToPtr(
-        llvm::ConstantInt::get(llvm::Type::getInt64Ty(ctx_), reinterpret_cast<uint64_t>(&sdfray_lanes16)),
-        llvm::PointerType::getUnqual(fty));
-    b_.CreateAlignedStore(a, slot_a_, llvm::MaybeAlign(64));
-    if (b) b_.CreateAlignedStore(b, slot_b_, llvm::MaybeAlign(64));
-    auto cast = [&](llvm::Value* p) { return b_.CreatePointerCast(p, ptr); };
-    b_.CreateCall(fty, callee,
-                  {llvm::ConstantInt::get(i32, static_cast<uint32_t>(op)), cast(slot_a_), cast(slot_b_), cast(slot_o_)});
-    return b_.CreateAlignedLoad(vec_, slot_o_, llvm::MaybeAlign(64));
-  }
-
-  // scalar.hpp's sincos_reduced, lane for lane, and the C library (through the interpreter's
-  // lanes) for a block with any lane beyond kTrigReduceLimit.
-  llvm::Value* trig(Op op, llvm::Value* a) {
-    llvm::Value* q = intrinsic(llvm::Intrinsic::nearbyint, {b_.CreateFMul(a, splat(0.636619772367581343f))});
-    llvm::Value* nq = b_.CreateFNeg(q);
-    llvm::Value* r = fma(nq, splat(1.57079637050628662109375f), a);
-    r = fma(nq, splat(-4.37113900018624283e-8f), r);
-    r = b_.CreateSelect(b_.CreateFCmpOEQ(q, splat(0.f)), a, r);
-    llvm::Value* z = b_.CreateFMul(r, r);
-    llvm::Value* sp = fma(fma(splat(-1.9515295891e-4f), z, splat(8.3321608736e-3f)), z, splat(-1.6666654611e-1f));
-    llvm::Value* sr = fma(b_.CreateFMul(sp, z), r, r);
-    llvm::Value* cp = fma(fma(splat(2.443315711809948e-5f), z, splat(-1.388731625493765e-3f)), z,
-                          splat(4.166664568298827e-2f));
-    llvm::Value* cr = fma(b_.CreateFMul(cp, z), z, fma(splat(-0.5f), z, splat(1.f)));
-    llvm::Value* quadrant = b_.CreateAnd(b_.CreateFPToSI(q, i32v_), llvm::ConstantInt::get(i32v_, 3));
-    auto bit = [&](llvm::Value* x, int m) {
-      return b_.CreateICmpNE(b_.CreateAnd(x, llvm::ConstantInt::get(i32v_, m)), llvm::ConstantInt::get(i32v_, 0));
-    };
-    llvm::Value* odd = bit(quadrant, 1);
-    llvm::Value* ss = b_.CreateSelect(odd, cr, sr);
-    llvm::Value* cc = b_.CreateSelect(odd, sr, cr);
-    llvm::Value* res;
-    if (op == Op::Sin) {
-      res = b_.CreateSelect(bit(quadrant, 2), b_.CreateFNeg(ss), ss);
-    } else {
-      llvm::Value* q1 = b_.CreateAdd(quadrant, llvm::ConstantInt::get(i32v_, 1));
-      res = b_.CreateSelect(bit(q1, 2), b_.CreateFNeg(cc), cc);
-    }
-    // !(|a| <= limit) in any lane: the whole block again, the interpreter's way.
-    llvm::Value* far = b_.CreateFCmpUGT(intrinsic(llvm::Intrinsic::fabs, {a}), splat(kTrigReduceLimit));
-    llvm::Value* any = b_.CreateICmpNE(b_.CreateBitCast(far, llvm::Type::getInt16Ty(ctx_)),
-                                       llvm::ConstantInt::get(llvm::Type::getInt16Ty(ctx_), 0));
-    llvm::BasicBlock* from = b_.GetInsertBlock();
-    auto* slow = llvm::BasicBlock::Create(ctx_, "trig_far", fn_);
-    auto* join = llvm::BasicBlock::Create(ctx_, "trig_join", fn_);
-    b_.CreateCondBr(any, slow, join);
-    b_.SetInsertPoint(slow);
-    llvm::Value* lib = call_out(op, a, nullptr);
-    b_.CreateBr(join);
-    llvm::BasicBlock* slow_end = b_.GetInsertBlock();
-    b_.SetInsertPoint(join);
-    llvm::PHINode* phi = b_.CreatePHI(vec_, 2);
-    phi->addIncoming(res, from);
-    phi->addIncoming(lib, slow_end);
-    return phi;
-  }
-
-  llvm::Value* op(const Instr& in, llvm::Value* a, llvm::Value* b, llvm::Value* c) {
-    switch (in.op) {
-      case Op::Const: return splat(in.imm);
-      case Op::VarX:
-      case Op::VarY:
-      case Op::VarZ: return nullptr;  // loaded by the caller
-      case Op::Neg: return b_.CreateFNeg(a);
-      case Op::Abs: return intrinsic(llvm::Intrinsic::fabs, {a});
-      case Op::Sqrt: return intrinsic(llvm::Intrinsic::sqrt, {a});
-      case Op::Square: return b_.CreateFMul(a, a);
-      case Op::Sin:
-      case Op::Cos: return trig(in.op, a);
-      case Op::Tan:
-      case Op::Asin:
-      case Op::Acos:
-      case Op::Atan:
-      case Op::Exp:
-      case Op::Ln: return call_out(in.op, a, nullptr);
-      case Op::Floor: return floor(a);
-      case Op::Fract: return b_.CreateFSub(a, floor(a));
-      case Op::Sign:
-        return b_.CreateSelect(b_.CreateFCmpOGT(a, splat(0.f)), splat(1.f),
-                               b_.CreateSelect(b_.CreateFCmpOLT(a, splat(0.f)), splat(-1.f), a));
-      case Op::Add: return b_.CreateFAdd(a, b);
-      case Op::Sub: return b_.CreateFSub(a, b);
-      case Op::Mul: return b_.CreateFMul(a, b);
-      case Op::Div: return b_.CreateFDiv(a, b);
-      case Op::Min: return min(a, b);
-      case Op::Max: return max(a, b);
-      case Op::Pow:
-      case Op::Atan2: return call_out(in.op, a, b);
-      case Op::Mod: return fma(b_.CreateFNeg(b), floor(b_.CreateFDiv(a, b)), a);
-      case Op::Less: return boolean(b_.CreateFCmpOLT(a, b));
-      case Op::LessEqual: return boolean(b_.CreateFCmpOLE(a, b));
-      case Op::Equal: return boolean(b_.CreateFCmpOEQ(a, b));
-      case Op::Select: return b_.CreateSelect(b_.CreateFCmpUNE(a, splat(0.f)), b, c);
-      case Op::SmoothMin: {
-        // scalar.hpp's smooth_min: min(a, b) unless k > 0.
-        llvm::Value* m = min(a, b);
-        llvm::Value* h = b_.CreateFDiv(max(b_.CreateFSub(c, intrinsic(llvm::Intrinsic::fabs, {b_.CreateFSub(a, b)})), splat(0.f)), c);
-        llvm::Value* s = fma(b_.CreateFNeg(b_.CreateFMul(b_.CreateFMul(h, h), c)), splat(0.25f), m);
-        return b_.CreateSelect(b_.CreateFCmpOGT(c, splat(0.f)), s, m);
-      }
-      case Op::Material: return a;
-      case Op::MulAdd: return fma(a, b, c);
-      case Op::AddImm: return b_.CreateFAdd(a, splat(in.imm));
-      case Op::Length3: return intrinsic(llvm::Intrinsic::sqrt, {fma(a, a, fma(b, b, b_.CreateFMul(c, c)))});
-      case Op::Dist3: return nullptr;  // by the caller
-    }
-    return splat(std::numeric_limits<float>::quiet_NaN());
-  }
-
-  llvm::LLVMContext& ctx_;
-  llvm::Module& m_;
-  llvm::IRBuilder<> b_;
-  llvm::Type* f32_ = nullptr;
-  llvm::FixedVectorType* vec_ = nullptr;
-  llvm::FixedVectorType* i32v_ = nullptr;
-  llvm::Function* fn_ = nullptr;
-  llvm::Value *slot_a_ = nullptr, *slot_b_ = nullptr, *slot_o_ = nullptr;
-};
-
-std::string error_text(llvm::Error e) { return llvm::toString(std::move(e)); }
-
-// LLVM's code generator and the process's JIT, once.
-void start_llvm() {
-  std::call_once(g_init, [] {
-    if (llvm::InitializeNativeTarget() || llvm::InitializeNativeTargetAsmPrinter()) {
-      g_jit_error = "LLVM has no code generator for this CPU";
-      return;
-    }
-    auto jtmb = llvm::orc::JITTargetMachineBuilder::detectHost();
-    if (!jtmb) {
-      g_jit_error = "LLVM does not know this CPU: " + error_text(jtmb.takeError());
-      return;
-    }
-    jtmb->setCodeGenOptLevel(llvm::CodeGenOpt::Less);
-    auto jit = llvm::orc::LLJITBuilder().setJITTargetMachineBuilder(std::move(*jtmb)).create();
-    if (!jit) {
-      g_jit_error = "LLVM's JIT did not start: " + error_text(jit.takeError());
-      return;
-    }
-    g_jit = std::move(*jit);
-    g_init_ok = true;
+    g_load_error = "the compiled evaluator's module (libsdfray_jit.so) did not load:" + tried;
+#else
+    g_load_error = "this build has no compiled evaluator (LLVM was not found when it was configured)";
+#endif
   });
+}
+
+// The module and LLVM started (jit_warm_up may have begun both); null with *why.
+const JitModule* started(std::string* why) {
+  load_module();
+  if (!g_module) {
+    *why = g_load_error;
+    return nullptr;
+  }
+  return g_module->start(&sdfray_lanes16, why) ? g_module : nullptr;
 }
 
 // The thread of jit_warm_up(), joined at exit.
@@ -331,47 +98,29 @@ std::once_flag g_warm_up_once;
 
 }  // namespace
 
+JitKernel::~JitKernel() {
+  if (!impl_ || !g_module) return;
+  std::lock_guard<std::mutex> lock(g_mutex);
+  if (impl_->tracker) g_module->remove(impl_->tracker);
+  if (impl_->slots_tracker) g_module->remove(impl_->slots_tracker);
+}
+
+bool jit_configured() { return SDFRAY_HAVE_JIT_MODULE != 0; }
+
+bool jit_built() {
+  load_module();
+  return g_module != nullptr;
+}
+
 void jit_warm_up() {
-  std::call_once(g_warm_up_once, [] { g_warm_up.thread = std::thread(start_llvm); });
+  if (!jit_configured()) return;
+  std::call_once(g_warm_up_once, [] {
+    g_warm_up.thread = std::thread([] {
+      std::string ignored;  // (compile() reports it)
+      started(&ignored);
+    });
+  });
 }
-
-namespace {
-
-// One module holding the tape's function `name` (the second entry when `slots`), added to the
-// JIT under a tracker of its own; returns its address, or 0 with *why. Under g_mutex.
-uint64_t add_function(const Tape& tape, const std::string& name, bool slots, llvm::orc::ResourceTrackerSP* tracker,
-                      std::string* why) {
-  auto ctx = std::make_unique<llvm::LLVMContext>();
-  auto module = std::make_unique<llvm::Module>("sdfray_tape", *ctx);
-  module->setDataLayout(g_jit->getDataLayout());
-  module->setTargetTriple(g_jit->getTargetTriple().str());
-  {
-    Emitter e(*ctx, *module);
-    e.emit(tape, name, slots);
-  }
-  std::string verify;
-  llvm::raw_string_ostream os(verify);
-  if (llvm::verifyModule(*module, &os)) {
-    *why = "the compiled tape is malformed: " + os.str();
-    return 0;
-  }
-  *tracker = g_jit->getMainJITDylib().createResourceTracker();
-  if (auto err = g_jit->addIRModule(*tracker, llvm::orc::ThreadSafeModule(std::move(module), std::move(ctx)))) {
-    *why = "LLVM did not take the tape: " + error_text(std::move(err));
-    *tracker = nullptr;
-    return 0;
-  }
-  auto sym = g_jit->lookup(name);
-  if (!sym) {
-    *why = "LLVM did not compile the tape: " + error_text(sym.takeError());
-    llvm::consumeError((*tracker)->remove());
-    *tracker = nullptr;
-    return 0;
-  }
-  return sym->getAddress();
-}
-
-}  // namespace
 
 std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why, bool with_slots) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -381,14 +130,14 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
     return nullptr;
   };
   if (tape.code.empty()) return fail("the tape is empty");
+  const JitModule* m = started(&reason);
+  if (!m) return fail(reason);
   std::unique_ptr<JitKernel> k(new JitKernel());
   {
     std::lock_guard<std::mutex> lock(g_mutex);
-    start_llvm();
-    if (!g_init_ok) return fail(g_jit_error);
     k->impl_ = std::make_unique<Impl>();
     k->impl_->name = "sdfray_tape_" + std::to_string(g_serial.fetch_add(1));
-    const uint64_t f = add_function(tape, k->impl_->name, false, &k->impl_->tracker, &reason);
+    const uint64_t f = m->add(tape, k->impl_->name, false, &k->impl_->tracker, &reason);
     if (!f) return fail(reason);
     k->fn_ = reinterpret_cast<Fn>(static_cast<uintptr_t>(f));
   }
@@ -399,30 +148,16 @@ std::unique_ptr<JitKernel> JitKernel::compile(const Tape& tape, std::string* why
 
 bool JitKernel::add_slots(const Tape& tape) {
   if (has_slots()) return true;
+  if (!g_module) return false;
   const auto t0 = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(g_mutex);
   if (has_slots()) return true;  // another thread compiled it meanwhile
   std::string reason;
-  const uint64_t f = add_function(tape, impl_->name + "_slots", true, &impl_->slots_tracker, &reason);
+  const uint64_t f = g_module->add(tape, impl_->name + "_slots", true, &impl_->slots_tracker, &reason);
   if (!f) return false;
   fn_slots_.store(reinterpret_cast<FnSlots>(static_cast<uintptr_t>(f)), std::memory_order_release);
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return true;
 }
-
-#else  // !SDFRAY_HAVE_LLVM
-
-struct JitKernel::Impl {};
-JitKernel::~JitKernel() = default;
-bool jit_built() { return false; }
-void jit_warm_up() {}
-
-std::unique_ptr<JitKernel> JitKernel::compile(const Tape&, std::string* why, bool) {
-  if (why) *why = "this build has no compiled evaluator (LLVM was not found when it was configured)";
-  return nullptr;
-}
-bool JitKernel::add_slots(const Tape&) { return false; }
-
-#endif
 
 }  // namespace sdfray

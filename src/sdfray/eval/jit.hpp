@@ -6,8 +6,9 @@
 // A second entry also stores every value in the batch evaluator's slots, so that materials
 // can be followed through the choices (BatchEvaluator::eval_material).
 //
-// Built without LLVM (or on a CPU LLVM cannot target), compile() returns null and says why;
-// the interpreter then runs the tape.
+// Built without LLVM, with its module missing, or on a CPU LLVM cannot target, compile()
+// returns null and says why; the interpreter then runs the tape. The LLVM side is a module of
+// its own, loaded on first use (eval/jit_module.hpp).
 #pragma once
 
 #include <atomic>
@@ -63,10 +64,16 @@ class JitKernel {
   double seconds_ = 0;
 };
 
-// Whether this build has the compiled evaluator (LLVM found at configure time).
+// Whether this build made the compiled evaluator's module (LLVM found at configure time);
+// it says nothing of whether the module loads.
+bool jit_configured();
+// Whether the compiled evaluator is at hand: its module (libsdfray_jit.so, beside the program
+// or where the build put it) loaded. The first call loads it, and with it LLVM (tens of
+// milliseconds): ask only when a tape is to be compiled.
 bool jit_built();
-// Starts LLVM (its code generator and the JIT, some milliseconds) on a thread of its own, so
-// that a later compile() finds it ready; compile() waits for it if it is still starting.
+// Loads the module and starts LLVM (its code generator and the JIT) on a thread of its own,
+// so that a later compile() finds them ready; compile() waits for them if they are still
+// starting.
 void jit_warm_up();
 
 // The interpreter's arithmetic for the opcodes the compiled code calls out for (tan, asin,

@@ -1376,6 +1376,15 @@ RenderResult render(const Scene& scene, const RenderOptions& opts) {
   return render_tape(budgeted, m.tape, m.relaxation, opts);
 }
 
+bool render_would_compile(const Scene& scene, const Tape& tape, const RenderOptions& opts) {
+  if (opts.jit != RenderOptions::Jit::Auto) return opts.jit == RenderOptions::Jit::On;
+  const RenderSettings& s = scene.render;
+  const bool prunes = opts.prune == RenderOptions::Prune::On ||
+                      (opts.prune == RenderOptions::Prune::Auto &&
+                       tape.code.size() >= (scene.dim == 2 ? kPruneFrom : std::min(kPruneFrom, kPruneFrom3D)));
+  return !prunes && static_cast<double>(s.width) * s.height * s.samples >= kJitFrom;
+}
+
 RenderResult render_tape(const Scene& original, const Tape& tape, float relaxation, const RenderOptions& opts) {
   RenderResult result;
   Scene scene = original;
@@ -1575,14 +1584,16 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
   const double jit_work = static_cast<double>(s.width) * s.height * s.samples;
   // With a spatial index the whole tape serves only points outside its region: not compiled
   // unless asked for.
-  const bool compiling = opts.jit == RenderOptions::Jit::On ||
-                         (opts.jit == RenderOptions::Jit::Auto && jit_built() && !spatial && jit_work >= kJitFrom);
+  // (jit_built() loads the compiler, so it is asked last: a render that would not compile
+  // never loads it.)
+  const bool worth = opts.jit == RenderOptions::Jit::Auto && !spatial && jit_work >= kJitFrom;
+  const bool compiling = opts.jit == RenderOptions::Jit::On || (worth && jit_built());
   if (compiling)
     ;
   else if (opts.jit == RenderOptions::Jit::Off)
     jit_missing = "--no-jit";
-  else if (!jit_built())
-    JitKernel::compile(tape, &jit_missing);  // says why
+  else if (worth || !jit_configured())
+    JitKernel::compile(tape, &jit_missing);  // says why (not built, or its module did not load)
   else
     jit_missing = spatial ? "the spatial index's cell tapes are interpreted; --jit compiles the whole tape"
                           : "the render is too small to pay for compiling; --jit compiles";

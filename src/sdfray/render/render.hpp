@@ -151,6 +151,10 @@ struct RenderResult {
 RenderResult render(const Scene& scene, const RenderOptions& opts);
 // Renders `tape` (the scene's field, possibly normalised) stepping by k = `relaxation`.
 RenderResult render_tape(const Scene& scene, const Tape& tape, float relaxation, const RenderOptions& opts);
+// Whether render_tape would compile the whole tape with these options (Jit::On, or Auto on a
+// render it would not prune, of enough pixel samples to pay): for loading the compiler early
+// (jit_warm_up) only where it will be used.
+bool render_would_compile(const Scene& scene, const Tape& tape, const RenderOptions& opts);
 
 // The 8-bit value of a linear intensity: clamp(v, 0, 1)^(1/gamma), rounded.
 uint8_t encode_channel(float v, float gamma);
