@@ -593,10 +593,9 @@ TEST(Jit, TheCompilerLoadsOnFirstUse) {
   EXPECT_FALSE(mapped("libLLVM"));
   EXPECT_FALSE(mapped("libsdfray_jit.so"));
   // A build with the compiler finds its module (beside the program, or where the build put
-  // it), and only then maps LLVM.
+  // it), which holds LLVM's parts or maps its shared library.
   EXPECT_EQ(jit_built(), jit_configured());
   EXPECT_EQ(mapped("libsdfray_jit.so"), jit_configured());
-  EXPECT_EQ(mapped("libLLVM"), jit_configured());
 }
 
 TEST(Jit, RendersSayWhetherTheyWillCompile) {
