@@ -57,8 +57,8 @@ void load_module() {
     for (const std::string& path : module_paths()) {
       void* lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
       if (!lib) {
-        const char* e = dlerror();
-        tried += "\n  " + path + ": " + (e ? e : "not loaded");
+        const char* e = dlerror();  // (it names the file)
+        tried += "\n  " + (e ? std::string(e) : path + ": not loaded");
         continue;
       }
       auto entry = reinterpret_cast<const JitModule* (*)()>(dlsym(lib, "sdfray_jit_module"));
