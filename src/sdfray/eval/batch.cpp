@@ -471,12 +471,9 @@ void chain_lanes(const Tape& tape, const SphereChain& c, const uint32_t* dist3, 
 }
 
 #if defined(__AVX2__) && defined(__FMA__)
-// The same in AVX registers (GCC left chain_lanes<8>'s smooth minimums scalar), eight lanes
-// at a time and two blocks of them interleaved (a last block alone: two thirds of
-// molecule.json's calls have eight points or fewer, and a second running value for them cost
-// a quarter of the chains' instructions), read and written in place (a partial block by
-// masks: copies into padded arrays took a third of the time). The same operations, so the
-// same floats.
+// The same in AVX registers (chain_blocks; GCC left chain_lanes<8>'s smooth minimums
+// scalar), read and written in place (a partial block by masks: copies into padded arrays
+// took a third of the time). The same operations, so the same floats.
 inline __m256 dist8(const Instr& in, __m256 x, __m256 y, __m256 z) {
   const __m256 dx = _mm256_add_ps(x, _mm256_set1_ps(offset_of(in, 0))),
                dy = _mm256_add_ps(y, _mm256_set1_ps(offset_of(in, 1))),
@@ -509,57 +506,66 @@ inline __m256 smooth8_far(__m256 a, __m256 b, __m256 k) {
   if (_mm256_movemask_ps(far) == 0xff) return _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
   return smooth8(a, b, k);
 }
-template <bool kSmoothJoin>
-void chain_avx(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
-               const float* z, int n, float* out) {
+// The AVX registers chain_blocks runs in: eight lanes, a partial block by masks.
+struct Avx8 {
+  using V = __m256;
+  static constexpr int kWidth = 8;
+  static __m256i mask(int left) {
+    return _mm256_cmpgt_epi32(_mm256_set1_epi32(left), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  }
+  static V load(const float* p, int left) { return left >= 8 ? _mm256_loadu_ps(p) : _mm256_maskload_ps(p, mask(left)); }
+  static void store(float* p, int left, V v) {
+    if (left >= 8) _mm256_storeu_ps(p, v);
+    else _mm256_maskstore_ps(p, mask(left), v);
+  }
+  static V splat(float f) { return _mm256_set1_ps(f); }
+  static V dist(const Instr& in, V x, V y, V z) { return dist8(in, x, y, z); }
+  static V min(V a, V b) { return min8(a, b); }
+  static V smooth_far(V a, V b, V k) { return smooth8_far(a, b, k); }
+};
+
+// A chain over n points in registers of R, two blocks of R::kWidth lanes interleaved (a last
+// block alone: two thirds of molecule.json's calls fit one block, and a second running value
+// for them cost a quarter of the chains' instructions), read and written in place.
+template <class R, bool kSmoothJoin>
+void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
+                  const float* z, int n, float* out) {
+  using V = typename R::V;
+  constexpr int W = R::kWidth;
   const Instr* code = tape.code.data();
   const uint32_t* idx = dist3 + c.first;
-  const __m256 k = _mm256_set1_ps(c.k);
-  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  auto mask = [&](int from) { return _mm256_cmpgt_epi32(_mm256_set1_epi32(n - from), lane); };
-  auto load = [&](const float* p, int from) {
-    return from + 8 <= n ? _mm256_loadu_ps(p + from) : _mm256_maskload_ps(p + from, mask(from));
+  const V k = R::splat(c.k);
+  auto join = [&](V a, V d) {
+    if constexpr (kSmoothJoin) return R::smooth_far(a, d, k);
+    else return R::min(a, d);
   };
-  auto store = [&](int from, __m256 v) {
-    if (from + 8 <= n) _mm256_storeu_ps(out + from, v);
-    else _mm256_maskstore_ps(out + from, mask(from), v);
-  };
-  for (int o0 = 0; o0 < n; o0 += 16) {
-    const int o1 = o0 + 8;
-    const __m256 x0 = load(x, o0), y0 = load(y, o0), z0 = load(z, o0);
+  for (int o0 = 0; o0 < n; o0 += 2 * W) {
+    const int o1 = o0 + W;
+    const V x0 = R::load(x + o0, n - o0), y0 = R::load(y + o0, n - o0), z0 = R::load(z + o0, n - o0);
     if (o1 >= n) {
-      // One block left (most calls: a cell's points are few): one running value.
-      __m256 a0 = dist8(code[idx[0]], x0, y0, z0);
-      for (uint32_t j = 1; j < c.count; ++j) {
-        const __m256 d0 = dist8(code[idx[j]], x0, y0, z0);
-        if constexpr (kSmoothJoin) a0 = smooth8_far(a0, d0, k);
-        else a0 = min8(a0, d0);
-      }
-      if (c.capped) a0 = min8(a0, _mm256_set1_ps(c.cap));
-      store(o0, a0);
+      V a0 = R::dist(code[idx[0]], x0, y0, z0);
+      for (uint32_t j = 1; j < c.count; ++j) a0 = join(a0, R::dist(code[idx[j]], x0, y0, z0));
+      if (c.capped) a0 = R::min(a0, R::splat(c.cap));
+      R::store(out + o0, n - o0, a0);
       break;
     }
-    const __m256 x1 = load(x, o1), y1 = load(y, o1), z1 = load(z, o1);
-    __m256 a0 = dist8(code[idx[0]], x0, y0, z0), a1 = dist8(code[idx[0]], x1, y1, z1);
+    const V x1 = R::load(x + o1, n - o1), y1 = R::load(y + o1, n - o1), z1 = R::load(z + o1, n - o1);
+    V a0 = R::dist(code[idx[0]], x0, y0, z0), a1 = R::dist(code[idx[0]], x1, y1, z1);
     for (uint32_t j = 1; j < c.count; ++j) {
       const Instr& in = code[idx[j]];
-      const __m256 d0 = dist8(in, x0, y0, z0), d1 = dist8(in, x1, y1, z1);
-      if constexpr (kSmoothJoin) a0 = smooth8_far(a0, d0, k), a1 = smooth8_far(a1, d1, k);
-      else a0 = min8(a0, d0), a1 = min8(a1, d1);
+      const V d0 = R::dist(in, x0, y0, z0), d1 = R::dist(in, x1, y1, z1);
+      a0 = join(a0, d0), a1 = join(a1, d1);
     }
-    if (c.capped) {
-      const __m256 cap = _mm256_set1_ps(c.cap);
-      a0 = min8(a0, cap), a1 = min8(a1, cap);
-    }
-    store(o0, a0);
-    store(o1, a1);
+    if (c.capped) a0 = R::min(a0, R::splat(c.cap)), a1 = R::min(a1, R::splat(c.cap));
+    R::store(out + o0, n - o0, a0);
+    R::store(out + o1, n - o1, a1);
   }
 }
 #endif
 #if defined(__AVX512F__)
-// chain_avx in 512-bit registers, sixteen lanes at a time (the same operations, so the same
-// floats; a partial block by the lanes' masks). Where a core runs 512-bit operations at full
-// width, a call of up to sixteen points is one block instead of two.
+// The chains in 512-bit registers (chain_blocks), sixteen lanes at a time: the same
+// operations, so the same floats. Where a core runs 512-bit operations at full width, a call
+// of up to sixteen points is one block instead of two.
 inline __m512 dist16(const Instr& in, __m512 x, __m512 y, __m512 z) {
   const __m512 dx = _mm512_add_ps(x, _mm512_set1_ps(offset_of(in, 0))),
                dy = _mm512_add_ps(y, _mm512_set1_ps(offset_of(in, 1))),
@@ -587,47 +593,20 @@ inline __m512 smooth16_far(__m512 a, __m512 b, __m512 k) {
   if (far == 0xffff) return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
   return smooth16(a, b, k);
 }
-template <bool kSmoothJoin>
-void chain_avx512(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
-                  const float* z, int n, float* out) {
-  const Instr* code = tape.code.data();
-  const uint32_t* idx = dist3 + c.first;
-  const __m512 k = _mm512_set1_ps(c.k);
-  auto mask = [&](int from) {
-    return n - from >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << (n - from)) - 1u);
-  };
-  auto load = [&](const float* p, int from) { return _mm512_maskz_loadu_ps(mask(from), p + from); };
-  auto store = [&](int from, __m512 v) { _mm512_mask_storeu_ps(out + from, mask(from), v); };
-  for (int o0 = 0; o0 < n; o0 += 32) {
-    const int o1 = o0 + 16;
-    const __m512 x0 = load(x, o0), y0 = load(y, o0), z0 = load(z, o0);
-    if (o1 >= n) {
-      __m512 a0 = dist16(code[idx[0]], x0, y0, z0);
-      for (uint32_t j = 1; j < c.count; ++j) {
-        const __m512 d0 = dist16(code[idx[j]], x0, y0, z0);
-        if constexpr (kSmoothJoin) a0 = smooth16_far(a0, d0, k);
-        else a0 = min16(a0, d0);
-      }
-      if (c.capped) a0 = min16(a0, _mm512_set1_ps(c.cap));
-      store(o0, a0);
-      break;
-    }
-    const __m512 x1 = load(x, o1), y1 = load(y, o1), z1 = load(z, o1);
-    __m512 a0 = dist16(code[idx[0]], x0, y0, z0), a1 = dist16(code[idx[0]], x1, y1, z1);
-    for (uint32_t j = 1; j < c.count; ++j) {
-      const Instr& in = code[idx[j]];
-      const __m512 d0 = dist16(in, x0, y0, z0), d1 = dist16(in, x1, y1, z1);
-      if constexpr (kSmoothJoin) a0 = smooth16_far(a0, d0, k), a1 = smooth16_far(a1, d1, k);
-      else a0 = min16(a0, d0), a1 = min16(a1, d1);
-    }
-    if (c.capped) {
-      const __m512 cap = _mm512_set1_ps(c.cap);
-      a0 = min16(a0, cap), a1 = min16(a1, cap);
-    }
-    store(o0, a0);
-    store(o1, a1);
+// The 512-bit registers: sixteen lanes, a partial block by the lanes' masks.
+struct Avx16 {
+  using V = __m512;
+  static constexpr int kWidth = 16;
+  static __mmask16 mask(int left) {
+    return left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
   }
-}
+  static V load(const float* p, int left) { return _mm512_maskz_loadu_ps(mask(left), p); }
+  static void store(float* p, int left, V v) { _mm512_mask_storeu_ps(p, mask(left), v); }
+  static V splat(float f) { return _mm512_set1_ps(f); }
+  static V dist(const Instr& in, V x, V y, V z) { return dist16(in, x, y, z); }
+  static V min(V a, V b) { return min16(a, b); }
+  static V smooth_far(V a, V b, V k) { return smooth16_far(a, b, k); }
+};
 #endif
 }  // namespace
 
@@ -637,12 +616,12 @@ void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3
 #if defined(__AVX2__) && defined(__FMA__)
   if (!portable) {
 #if defined(__AVX512F__)
-    if (chain.join == SphereChain::kSmooth) chain_avx512<true>(tape, chain, dist3, x, y, z, n, out);
-    else chain_avx512<false>(tape, chain, dist3, x, y, z, n, out);
+    if (chain.join == SphereChain::kSmooth) chain_blocks<Avx16, true>(tape, chain, dist3, x, y, z, n, out);
+    else chain_blocks<Avx16, false>(tape, chain, dist3, x, y, z, n, out);
     return;
 #endif
-    if (chain.join == SphereChain::kSmooth) chain_avx<true>(tape, chain, dist3, x, y, z, n, out);
-    else chain_avx<false>(tape, chain, dist3, x, y, z, n, out);
+    if (chain.join == SphereChain::kSmooth) chain_blocks<Avx8, true>(tape, chain, dist3, x, y, z, n, out);
+    else chain_blocks<Avx8, false>(tape, chain, dist3, x, y, z, n, out);
     return;
   }
 #endif
