@@ -74,7 +74,7 @@ target_include_directories(sdfray_core PUBLIC src)
 if(SDFRAY_JIT AND TARGET sdfray_llvm)
   add_library(sdfray_jit MODULE src/sdfray/eval/jit_llvm.cpp src/sdfray/ir/opcodes.cpp)
   target_include_directories(sdfray_jit PRIVATE src)
-  target_link_libraries(sdfray_jit PRIVATE sdfray_llvm sdfray_warnings)
+  target_link_libraries(sdfray_jit PRIVATE sdfray_llvm sdfray_warnings Threads::Threads)
   set_target_properties(sdfray_jit PROPERTIES PREFIX "lib" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
     CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   set_property(SOURCE src/sdfray/eval/jit.cpp APPEND PROPERTY COMPILE_DEFINITIONS SDFRAY_HAVE_JIT_MODULE=1

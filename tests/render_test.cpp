@@ -555,8 +555,7 @@ TEST(RenderCli, StatsSayWhetherTheTapeWasCompiled) {
 }
 
 // The compiler is a module of its own (eval/jit_module.hpp), loaded on first use: a process
-// that renders without compiling never maps LLVM. (ctest runs each test in a process of its
-// own.)
+// that renders without compiling never maps it.
 bool mapped(const std::string& name) {
   std::ifstream maps("/proc/self/maps");
   std::string line;
@@ -576,26 +575,36 @@ std::string spheres_scene(int n, int width, int height) {
   return text + ";";
 }
 
+// Run in a process of its own (the death test's "threadsafe" style starts the test binary
+// again for it), so that no earlier test has loaded the module: the child checks and says
+// what failed on stderr.
 TEST(Jit, TheCompilerLoadsOnFirstUse) {
-  EXPECT_FALSE(mapped("libLLVM"));
-  EXPECT_FALSE(mapped("libsdfray_jit.so"));
-  // 70 spheres at 512 x 512: a render the spatial index prunes, so the whole tape is not
-  // compiled.
-  Scene s = must_load(spheres_scene(70, 512, 512));
-  const MarchingField f = prepare_marching(s);
-  RenderOptions o;
-  o.threads = 2;
-  EXPECT_FALSE(render_would_compile(s, f.tape, o));
-  RenderResult r = render_tape(s, f.tape, f.relaxation, o);
-  EXPECT_TRUE(r.stats.pruned);
-  EXPECT_FALSE(r.stats.jit);
-  EXPECT_GT(r.stats.reasons[0], 10000u);
-  EXPECT_FALSE(mapped("libLLVM"));
-  EXPECT_FALSE(mapped("libsdfray_jit.so"));
-  // A build with the compiler finds its module (beside the program, or where the build put
-  // it), which holds LLVM's parts or maps its shared library.
-  EXPECT_EQ(jit_built(), jit_configured());
-  EXPECT_EQ(mapped("libsdfray_jit.so"), jit_configured());
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        std::string failed;
+        auto check = [&](bool ok, const char* what) {
+          if (!ok) failed += std::string(what) + "; ";
+        };
+        check(!mapped("libLLVM") && !mapped("libsdfray_jit.so"), "mapped before any render");
+        // 70 spheres at 512 x 512: a render the spatial index prunes, so the whole tape is
+        // not compiled.
+        Scene s = must_load(spheres_scene(70, 512, 512));
+        const MarchingField f = prepare_marching(s);
+        RenderOptions o;
+        o.threads = 2;
+        check(!render_would_compile(s, f.tape, o), "render_would_compile");
+        RenderResult r = render_tape(s, f.tape, f.relaxation, o);
+        check(r.stats.pruned && !r.stats.jit && r.stats.reasons[0] > 10000u, "the pruned render");
+        check(!mapped("libLLVM") && !mapped("libsdfray_jit.so"), "mapped after a pruned render");
+        // A build with the compiler finds its module (beside the program, or where the build
+        // put it), which holds LLVM's parts or maps its shared library.
+        check(jit_built() == jit_configured(), "jit_built() differs from jit_configured()");
+        check(mapped("libsdfray_jit.so") == jit_configured(), "the module's mapping");
+        std::fputs(failed.c_str(), stderr);
+        std::exit(failed.empty() ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 TEST(Jit, RendersSayWhetherTheyWillCompile) {
@@ -614,9 +623,27 @@ TEST(Jit, RendersSayWhetherTheyWillCompile) {
   EXPECT_TRUE(render_would_compile(few_pixels, c, o));
   o.jit = RenderOptions::Jit::Off;
   EXPECT_FALSE(render_would_compile(small_tape, a, o));
+  // Pruning asked for, on a tape too short to index: it still compiles, as the render does.
   o.jit = RenderOptions::Jit::Auto;
   o.prune = RenderOptions::Prune::On;
-  EXPECT_FALSE(render_would_compile(small_tape, a, o));
+  EXPECT_TRUE(render_would_compile(small_tape, a, o));
+  o.threads = 2;
+  const MarchingField f = prepare_marching(small_tape);
+  RenderResult r = render_tape(small_tape, f.tape, f.relaxation, o);
+  EXPECT_FALSE(r.stats.pruned);
+  EXPECT_EQ(r.stats.jit, jit_built()) << r.stats.jit_missing;
+  EXPECT_FALSE(render_would_compile(big_tape, b, o));
+  // A sign picture pruned per tile never compiles, even with --jit.
+  Scene sign = must_load(R"(render { width: 512, height: 512, style: "sign" }
+                            view { center: [0, 0], size: 4 }
+                            scene = field2d(p => p.x - 0.5);)");
+  const Tape st = prepare_marching(sign).tape;
+  o.jit = RenderOptions::Jit::On;
+  EXPECT_FALSE(render_would_compile(sign, st, o));
+  RenderResult sr = render_tape(sign, st, 1.f, o);
+  EXPECT_FALSE(sr.stats.jit);
+  o.prune = RenderOptions::Prune::Off;
+  EXPECT_TRUE(render_would_compile(sign, st, o));
 }
 
 TEST(RenderCli, SetOverridesCameraAndRenderSettings) {

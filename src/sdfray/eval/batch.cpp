@@ -585,7 +585,8 @@ inline __m512 smooth16(__m512 a, __m512 b, __m512 k) {
   const __m512 h = _mm512_div_ps(g, k);
   const __m512 m = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
   const __m512 hk = _mm512_mul_ps(_mm512_mul_ps(h, h), k);
-  const __m512 r = _mm512_fmadd_ps(_mm512_sub_ps(_mm512_setzero_ps(), hk), _mm512_set1_ps(0.25f), m);
+  const __m512 minus_hk = _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(hk), _mm512_set1_epi32(INT32_MIN)));
+  const __m512 r = _mm512_fmadd_ps(minus_hk, _mm512_set1_ps(0.25f), m);  // (-hk: the sign flipped, as smooth8's)
   return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(r, r, _CMP_UNORD_Q), r, _mm512_set1_ps(kNaN));
 }
 inline __m512 smooth16_far(__m512 a, __m512 b, __m512 k) {

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -44,7 +45,7 @@ std::vector<std::string> module_paths() {
     const size_t slash = dir.rfind('/');
     if (slash != std::string::npos) paths.push_back(dir.substr(0, slash + 1) + "libsdfray_jit.so");
   }
-  paths.emplace_back(SDFRAY_JIT_MODULE_PATH);
+  if (paths.empty() || paths[0] != SDFRAY_JIT_MODULE_PATH) paths.emplace_back(SDFRAY_JIT_MODULE_PATH);
   return paths;
 }
 #endif
@@ -63,7 +64,7 @@ void load_module() {
       }
       auto entry = reinterpret_cast<const JitModule* (*)()>(dlsym(lib, "sdfray_jit_module"));
       const JitModule* m = entry ? entry() : nullptr;
-      if (m && m->abi == kJitModuleAbi) {
+      if (m && m->abi == kJitModuleAbi && m->op_count == kOpCount && m->instr_size == static_cast<int>(sizeof(Instr))) {
         g_module = m;
         return;
       }
@@ -86,15 +87,14 @@ const JitModule* started(std::string* why) {
   return g_module->start(&sdfray_lanes16, why) ? g_module : nullptr;
 }
 
-// The thread of jit_warm_up(), joined at exit.
-struct WarmUp {
-  std::thread thread;
-  ~WarmUp() {
-    if (thread.joinable()) thread.join();
-  }
-};
-WarmUp g_warm_up;
+// The thread of jit_warm_up(), joined at exit before the module's statics (LLVM's among
+// them) are destroyed: the join is registered with atexit after the module is loaded, so it
+// runs first.
+std::thread g_warm_up;
 std::once_flag g_warm_up_once;
+void join_warm_up() {
+  if (g_warm_up.joinable()) g_warm_up.join();
+}
 
 }  // namespace
 
@@ -115,9 +115,13 @@ bool jit_built() {
 void jit_warm_up() {
   if (!jit_configured()) return;
   std::call_once(g_warm_up_once, [] {
-    g_warm_up.thread = std::thread([] {
+    // The module here (its statics constructed now), LLVM's start on the thread.
+    load_module();
+    if (!g_module) return;  // (compile() reports why)
+    std::atexit(join_warm_up);
+    g_warm_up = std::thread([] {
       std::string ignored;  // (compile() reports it)
-      started(&ignored);
+      g_module->start(&sdfray_lanes16, &ignored);
     });
   });
 }

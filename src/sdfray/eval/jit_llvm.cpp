@@ -343,7 +343,7 @@ void remove(void* handle) {
   delete tracker;
 }
 
-const JitModule kModule{kJitModuleAbi, &start, &add, &remove};
+const JitModule kModule{kJitModuleAbi, kOpCount, static_cast<int>(sizeof(Instr)), &start, &add, &remove};
 
 }  // namespace
 

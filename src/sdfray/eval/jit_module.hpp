@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "sdfray/ir/opcodes.hpp"
 #include "sdfray/ir/tape.hpp"
 
 namespace sdfray {
@@ -17,7 +18,12 @@ constexpr int kJitModuleAbi = 1;
 using Lanes16 = void (*)(uint32_t op, const float* a, const float* b, float* out);
 
 struct JitModule {
+  // What the program checks before using the module: this table's version, and the tape's
+  // layout as the module was built with it (a module of another build of sdfray, whose
+  // opcodes or instructions differ, is refused).
   int abi;
+  int op_count;
+  int instr_size;
   // Starts LLVM and the process's JIT, once (later calls return the first's outcome); false
   // with the reason in *error. `lanes16`: what the compiled code calls for the rarer functions.
   bool (*start)(Lanes16 lanes16, std::string* error);

@@ -1377,12 +1377,16 @@ RenderResult render(const Scene& scene, const RenderOptions& opts) {
 }
 
 bool render_would_compile(const Scene& scene, const Tape& tape, const RenderOptions& opts) {
-  if (opts.jit != RenderOptions::Jit::Auto) return opts.jit == RenderOptions::Jit::On;
+  // render_tape's choices: pruning asked for (or a tape long enough), a sign picture pruned
+  // per tile (never compiled), a spatial index (for a tape long enough to index).
   const RenderSettings& s = scene.render;
-  const bool prunes = opts.prune == RenderOptions::Prune::On ||
-                      (opts.prune == RenderOptions::Prune::Auto &&
-                       tape.code.size() >= (scene.dim == 2 ? kPruneFrom : std::min(kPruneFrom, kPruneFrom3D)));
-  return !prunes && static_cast<double>(s.width) * s.height * s.samples >= kJitFrom;
+  const size_t n = tape.code.size();
+  const bool prune = opts.prune == RenderOptions::Prune::On ||
+                     (opts.prune == RenderOptions::Prune::Auto && n >= (scene.dim == 2 ? kPruneFrom : kPruneFrom3D));
+  if (prune && scene.dim == 2 && s.style == Style2D::Sign && s.samples == 1 && opts.aovs == 0) return false;
+  if (opts.jit != RenderOptions::Jit::Auto) return opts.jit == RenderOptions::Jit::On;
+  const bool indexed = prune && n >= (scene.dim == 2 ? kPruneFrom : std::min(kPruneFrom, kPruneFrom3D));
+  return !indexed && static_cast<double>(s.width) * s.height * s.samples >= kJitFrom;
 }
 
 RenderResult render_tape(const Scene& original, const Tape& tape, float relaxation, const RenderOptions& opts) {

@@ -24,15 +24,19 @@ void tune_heap_for_rendering() {
   mallopt(M_TRIM_THRESHOLD, 512 * kMiB);
   // The heap grows 64 MiB at a time, so that one range holds what a render needs...
   mallopt(M_TOP_PAD, 64 * kMiB);
+  const auto before = reinterpret_cast<uintptr_t>(sbrk(0));
   void* probe = std::malloc(kMiB);
   if (probe == nullptr) return;
-  // ...and that range is marked for huge pages (only a hint: with transparent huge pages off,
-  // or none free, the kernel uses small ones).
-  const auto page = static_cast<uintptr_t>(2 * kMiB);
-  const auto from = (reinterpret_cast<uintptr_t>(probe) + page - 1) & ~(page - 1);
-  const auto to = reinterpret_cast<uintptr_t>(sbrk(0)) & ~(page - 1);
+  const auto after = reinterpret_cast<uintptr_t>(sbrk(0));
   std::free(probe);
-  if (to > from) madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);
+  // ...and the range the heap just grew by is marked for huge pages (only a hint: with
+  // transparent huge pages off, or none free, the kernel uses small ones). Nothing is marked
+  // where the heap did not grow (its top already large enough, or an allocator that does not
+  // use the program break); growth past these 64 MiB takes small pages.
+  const auto page = static_cast<uintptr_t>(2 * kMiB);
+  const auto from = (before + page - 1) & ~(page - 1);
+  const auto to = after & ~(page - 1);
+  if (after > before && to > from) madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);
 }
 
 #else
