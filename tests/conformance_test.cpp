@@ -761,6 +761,47 @@ TEST(Conformance, SphereChainsRunAsTheirTapes) {
   EXPECT_EQ(one.cap, 0.125f);
 }
 
+// Whole chains, longer than the run of spheres run_chain buffers at once (64), at points
+// near their spheres (where blends and nearer spheres later in the chain decide which
+// spheres it may leave out) and at awkward points: the point evaluator's floats.
+TEST(Conformance, LongSphereChainsRunAsTheirTapes) {
+  std::mt19937 rng(seed(23));
+  const std::vector<float> awk = awkward_values();
+  int compared = 0;
+  for (int smooth = 0; smooth < 2; ++smooth)
+    for (int spheres : {63, 64, 65, 150}) {
+      TapeBuilder b;
+      SceneGen gen{rng, b};
+      std::vector<vec3> centre;
+      const Tape t = values_only(sphere_chain(gen, spheres, smooth != 0, &centre));
+      std::vector<uint32_t> idx;
+      const SphereChain ch = sdfray::sphere_chain(t, &idx);
+      ASSERT_EQ(ch.join, smooth ? SphereChain::kSmooth : SphereChain::kMin);
+      ASSERT_EQ(ch.count, static_cast<uint32_t>(spheres));
+      PointEvaluator point(t);
+      for (int trial = 0; trial < 20; ++trial) {
+        float x[40], y[40], z[40], avx[40], portable[40];
+        for (int i = 0; i < 40; ++i) {
+          const vec3 c = centre[static_cast<size_t>(gen.pick(spheres))];
+          const float r = trial < 10 ? 0.06f : 0.3f;
+          x[i] = c.x + gen.u(-r, r), y[i] = c.y + gen.u(-r, r), z[i] = c.z + gen.u(-r, r);
+          if (i % 11 == 5) y[i] = awk[static_cast<size_t>(gen.pick(static_cast<int>(awk.size())))];
+        }
+        const int n = 1 + gen.pick(40);
+        run_chain(t, ch, idx.data(), x, y, z, n, avx);
+        run_chain(t, ch, idx.data(), x, y, z, n, portable, true);
+        for (int i = 0; i < n; ++i) {
+          const float p = point.eval(x[i], y[i], z[i]);
+          const bool ok = same(p, avx[i]) && same(p, portable[i]);
+          EXPECT_TRUE(ok) << spheres << " spheres, at (" << show(x[i]) << ", " << show(y[i]) << ", " << show(z[i])
+                          << "): point " << show(p) << ", chain " << show(avx[i]) << " / " << show(portable[i]);
+          compared += ok;
+        }
+      }
+    }
+  EXPECT_GT(compared, 8 * 20 * 10);
+}
+
 TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {
   std::mt19937 rng(seed(11));
   TapeBuilder b;

@@ -551,6 +551,14 @@ TEST(Prune, CellsAreCappedOnlyWhereTheFieldIsReadNearTheSurfaceAlone) {
   EXPECT_EQ(cap(s, f), 0.f);
   f.aovs = aov_bit(Aov::Depth) | aov_bit(Aov::Normal);
   EXPECT_EQ(cap(s, f), 0.25f);
+  // A field whose unions are mostly smooth (a chain of 80 spheres, k = 0.05) has cells capped
+  // at half their side; one smooth union among sharp ones (the scene above) does not.
+  std::string chain = "render { width: 32, height: 18 }\ncamera { eye: [0.5, 1.2, -3.2], target: [0, 0, 0] }\nscene = ";
+  std::string acc = "sphere(0.1)";
+  for (int i = 1; i < 80; ++i)
+    acc = "smooth_union(" + acc + ", sphere(0.1).translate([" + std::to_string(0.02 * i - 0.8) + ", 0, 0]), 0.05)";
+  const Scene blended = test::must_load(chain + acc + ";\n");
+  EXPECT_EQ(cap(blended, o), 0.5f);
 }
 
 // free_boxes on a ground plane under a sphere of radius 0.5 at height 1 and a box up to 0.8:

@@ -300,6 +300,8 @@ int run_render(const RenderCliOptions& o) {
     j["mean_tape_per_eval"] = st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups
                                              : static_cast<double>(tape.size());
     if (st.tape_groups) j["mean_lanes_per_group"] = static_cast<double>(st.tape_lanes) / st.tape_groups;
+    j["evaluations"] = st.tape_lanes;
+    j["evaluation_groups"] = st.tape_groups;
     if (st.pruned)
       j["prune"] = {{"cells", st.prune.cells}, {"leaves", st.prune.leaves}, {"tapes", st.prune.tapes},
                     {"mean_leaf_size", st.prune.mean_leaf_size}, {"depth", st.prune.depth},

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <type_traits>
 
 #if defined(__AVX2__) && defined(__FMA__)
 #include <immintrin.h>
@@ -483,17 +484,18 @@ inline __m256 dist8(const Instr& in, __m256 x, __m256 y, __m256 z) {
 }
 // pick((a != a) | (b != b), NaN, pick(b < a, b, a)): run_blocks' min.
 inline __m256 min8(__m256 a, __m256 b) {
-  const __m256 m = _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
+  const __m256 m = _mm256_min_ps(b, a);  // (minps: b < a ? b : a, a where either is NaN)
   return _mm256_blendv_ps(m, _mm256_set1_ps(kNaN), _mm256_cmp_ps(a, b, _CMP_UNORD_Q));
 }
 // smooth_min_positive(a, b, k).
 inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
   const __m256 sign = _mm256_set1_ps(-0.f), zero = _mm256_setzero_ps();
   const __m256 e = _mm256_sub_ps(k, _mm256_andnot_ps(sign, _mm256_sub_ps(a, b)));
-  const __m256 g = _mm256_blendv_ps(e, zero, _mm256_cmp_ps(zero, e, _CMP_GT_OQ));  // 0 > e ? 0 : e
+  const __m256 g = _mm256_max_ps(zero, e);  // (maxps: 0 > e ? 0 : e)
   const __m256 h = _mm256_div_ps(g, k);
-  const __m256 m = _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
-  const __m256 r = _mm256_fmadd_ps(_mm256_xor_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), sign), _mm256_set1_ps(0.25f), m);
+  const __m256 m = _mm256_min_ps(b, a);
+  // -(hk 0.25) + m: the fused step of -hk, 0.25 and m (the negation is exact).
+  const __m256 r = _mm256_fnmadd_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), _mm256_set1_ps(0.25f), m);
   return _mm256_blendv_ps(r, _mm256_set1_ps(kNaN), _mm256_cmp_ps(r, r, _CMP_UNORD_Q));
 }
 // smooth8(a, b, k), taking min(a, b) at once where every lane's |a - b| is at least k (the
@@ -503,7 +505,7 @@ inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
 inline __m256 smooth8_far(__m256 a, __m256 b, __m256 k) {
   const __m256 sign = _mm256_set1_ps(-0.f);
   const __m256 far = _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(a, b)), k, _CMP_GE_OQ);
-  if (_mm256_movemask_ps(far) == 0xff) return _mm256_blendv_ps(a, b, _mm256_cmp_ps(b, a, _CMP_LT_OQ));
+  if (_mm256_movemask_ps(far) == 0xff) return _mm256_min_ps(b, a);
   return smooth8(a, b, k);
 }
 // The AVX registers chain_blocks runs in: eight lanes, a partial block by masks.
@@ -522,44 +524,102 @@ struct Avx8 {
   static V dist(const Instr& in, V x, V y, V z) { return dist8(in, x, y, z); }
   static V min(V a, V b) { return min8(a, b); }
   static V smooth_far(V a, V b, V k) { return smooth8_far(a, b, k); }
+  static V sub(V a, V b) { return _mm256_sub_ps(a, b); }
+  static V plain_min(V a, V b) { return _mm256_min_ps(a, b); }
+  // Whether a >= b in every one of the first `left` lanes (all eight from eight on).
+  static bool all_ge(V a, V b, int left) {
+    const int lanes = left >= 8 ? 0xff : (1 << left) - 1;
+    return (_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_GE_OQ)) & lanes) == lanes;
+  }
 };
 
 // A chain over n points in registers of R, two blocks of R::kWidth lanes interleaved (a last
-// block alone: two thirds of molecule.json's calls fit one block, and a second running value
-// for them cost a quarter of the chains' instructions), read and written in place.
+// block alone: two thirds of molecule.json's calls fit one block), read and written in place.
+//
+// The running value a_j = join(a_{j-1}, d_j) is a chain of dependences, one join after the
+// other, where the spheres' distances d_j are not: so the distances of a run of spheres come
+// first, each kept in a buffer, and then the joins, of only the spheres that can change the
+// running value. A join takes a_{j-1} as it is, bit for bit, wherever d_j >= a_{j-1} + k (a
+// smooth minimum's blend is off there, h = 0, and min(a, d) is a). (Chains of plain minimums,
+// whose joins are short, run straight.) The running value is never above the smallest
+// distance before it, m_{j-1} = min(d_1 .. d_{j-1}): a smooth minimum is min(a, d) less
+// h^2 k / 4 >= 0, rounded by a fused step whose exact value is at most min(a, d), itself a
+// float. So where d_j - m_{j-1}, rounded, is at least k in every lane of the block, it is so
+// for d_j - a_{j-1} too (rounding keeps order), and the sphere is left out. A NaN fails that
+// test and keeps its sphere (and a NaN running value stays NaN either way); so does the
+// first sphere (m_0 is infinite). On molecule.json's cells, most spheres of a cell lie
+// beyond the blend of a nearer one.
 template <class R, bool kSmoothJoin>
 void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3, const float* x, const float* y,
                   const float* z, int n, float* out) {
   using V = typename R::V;
   constexpr int W = R::kWidth;
+  constexpr uint32_t kRun = 64;  // spheres whose distances are buffered at once
   const Instr* code = tape.code.data();
   const uint32_t* idx = dist3 + c.first;
-  const V k = R::splat(c.k);
+  const V k = R::splat(kSmoothJoin ? c.k : 0.f);
+  const V inf = R::splat(std::numeric_limits<float>::infinity());
   auto join = [&](V a, V d) {
     if constexpr (kSmoothJoin) return R::smooth_far(a, d, k);
     else return R::min(a, d);
   };
-  for (int o0 = 0; o0 < n; o0 += 2 * W) {
-    const int o1 = o0 + W;
-    const V x0 = R::load(x + o0, n - o0), y0 = R::load(y + o0, n - o0), z0 = R::load(z + o0, n - o0);
-    if (o1 >= n) {
-      V a0 = R::dist(code[idx[0]], x0, y0, z0);
-      for (uint32_t j = 1; j < c.count; ++j) a0 = join(a0, R::dist(code[idx[j]], x0, y0, z0));
-      if (c.capped) a0 = R::min(a0, R::splat(c.cap));
-      R::store(out + o0, n - o0, a0);
-      break;
+  V buf0[kRun], buf1[kRun];
+  uint32_t need[kRun];
+  // One block (left1 == 0) or two, from o0.
+  auto blocks = [&](auto two, int o0) {
+    constexpr bool kTwo = decltype(two)::value;
+    const int o1 = o0 + W, left0 = n - o0, left1 = kTwo ? n - o1 : 0;
+    const V x0 = R::load(x + o0, left0), y0 = R::load(y + o0, left0), z0 = R::load(z + o0, left0);
+    V x1 = x0, y1 = y0, z1 = z0;
+    if constexpr (kTwo) x1 = R::load(x + o1, left1), y1 = R::load(y + o1, left1), z1 = R::load(z + o1, left1);
+    V a0 = inf, a1 = inf, m0 = inf, m1 = inf;
+    if constexpr (!kSmoothJoin) {
+      // A min's latency is short: the joins keep up with the distances, and buffering costs
+      // more than it leaves out (1,000 and 10,000 random spheres: 5 to 8 % more time).
+      a0 = R::dist(code[idx[0]], x0, y0, z0);
+      if constexpr (kTwo) a1 = R::dist(code[idx[0]], x1, y1, z1);
+      for (uint32_t j = 1; j < c.count; ++j) {
+        const Instr& in = code[idx[j]];
+        a0 = R::min(a0, R::dist(in, x0, y0, z0));
+        if constexpr (kTwo) a1 = R::min(a1, R::dist(in, x1, y1, z1));
+      }
     }
-    const V x1 = R::load(x + o1, n - o1), y1 = R::load(y + o1, n - o1), z1 = R::load(z + o1, n - o1);
-    V a0 = R::dist(code[idx[0]], x0, y0, z0), a1 = R::dist(code[idx[0]], x1, y1, z1);
-    for (uint32_t j = 1; j < c.count; ++j) {
-      const Instr& in = code[idx[j]];
-      const V d0 = R::dist(in, x0, y0, z0), d1 = R::dist(in, x1, y1, z1);
-      a0 = join(a0, d0), a1 = join(a1, d1);
+    for (uint32_t base = 0; kSmoothJoin && base < c.count; base += kRun) {
+      const uint32_t run = std::min(kRun, c.count - base);
+      uint32_t nn = 0;
+      for (uint32_t j = 0; j < run; ++j) {
+        const Instr& in = code[idx[base + j]];
+        const V d0 = R::dist(in, x0, y0, z0);
+        buf0[j] = d0;
+        bool out_of_reach = R::all_ge(R::sub(d0, m0), k, left0);
+        m0 = R::plain_min(m0, d0);
+        if constexpr (kTwo) {
+          const V d1 = R::dist(in, x1, y1, z1);
+          buf1[j] = d1;
+          out_of_reach &= R::all_ge(R::sub(d1, m1), k, left1);
+          m1 = R::plain_min(m1, d1);
+        }
+        need[nn] = j;
+        nn += !out_of_reach;
+      }
+      uint32_t s = 0;
+      if (base == 0) {  // (the first sphere is never left out)
+        a0 = buf0[0], s = 1;
+        if constexpr (kTwo) a1 = buf1[0];
+      }
+      for (; s < nn; ++s) {
+        const uint32_t j = need[s];
+        a0 = join(a0, buf0[j]);
+        if constexpr (kTwo) a1 = join(a1, buf1[j]);
+      }
     }
     if (c.capped) a0 = R::min(a0, R::splat(c.cap)), a1 = R::min(a1, R::splat(c.cap));
-    R::store(out + o0, n - o0, a0);
-    R::store(out + o1, n - o1, a1);
-  }
+    R::store(out + o0, left0, a0);
+    if constexpr (kTwo) R::store(out + o1, left1, a1);
+  };
+  int o0 = 0;
+  for (; o0 + W < n; o0 += 2 * W) blocks(std::true_type{}, o0);
+  if (o0 < n) blocks(std::false_type{}, o0);
 }
 #endif
 #if defined(__AVX512F__)
@@ -575,23 +635,22 @@ inline __m512 dist16(const Instr& in, __m512 x, __m512 y, __m512 z) {
   return _mm512_add_ps(_mm512_maskz_sqrt_ps(static_cast<__mmask16>(0xffff), q), _mm512_set1_ps(in.imm));
 }
 inline __m512 min16(__m512 a, __m512 b) {
-  const __m512 m = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  const __m512 m = _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), b, a);  // (b < a ? b : a)
   return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(a, b, _CMP_UNORD_Q), m, _mm512_set1_ps(kNaN));
 }
 inline __m512 smooth16(__m512 a, __m512 b, __m512 k) {
   const __m512 zero = _mm512_setzero_ps();
   const __m512 e = _mm512_sub_ps(k, _mm512_abs_ps(_mm512_sub_ps(a, b)));
-  const __m512 g = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(zero, e, _CMP_GT_OQ), e, zero);  // 0 > e ? 0 : e
+  const __m512 g = _mm512_maskz_max_ps(static_cast<__mmask16>(0xffff), zero, e);  // (0 > e ? 0 : e)
   const __m512 h = _mm512_div_ps(g, k);
-  const __m512 m = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  const __m512 m = _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), b, a);
   const __m512 hk = _mm512_mul_ps(_mm512_mul_ps(h, h), k);
-  const __m512 minus_hk = _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(hk), _mm512_set1_epi32(INT32_MIN)));
-  const __m512 r = _mm512_fmadd_ps(minus_hk, _mm512_set1_ps(0.25f), m);  // (-hk: the sign flipped, as smooth8's)
+  const __m512 r = _mm512_fnmadd_ps(hk, _mm512_set1_ps(0.25f), m);  // (as smooth8's)
   return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(r, r, _CMP_UNORD_Q), r, _mm512_set1_ps(kNaN));
 }
 inline __m512 smooth16_far(__m512 a, __m512 b, __m512 k) {
   const __mmask16 far = _mm512_cmp_ps_mask(_mm512_abs_ps(_mm512_sub_ps(a, b)), k, _CMP_GE_OQ);
-  if (far == 0xffff) return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(b, a, _CMP_LT_OQ), a, b);
+  if (far == 0xffff) return _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), b, a);
   return smooth16(a, b, k);
 }
 // The 512-bit registers: sixteen lanes, a partial block by the lanes' masks.
@@ -607,6 +666,12 @@ struct Avx16 {
   static V dist(const Instr& in, V x, V y, V z) { return dist16(in, x, y, z); }
   static V min(V a, V b) { return min16(a, b); }
   static V smooth_far(V a, V b, V k) { return smooth16_far(a, b, k); }
+  static V sub(V a, V b) { return _mm512_sub_ps(a, b); }
+  static V plain_min(V a, V b) { return _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), a, b); }
+  static bool all_ge(V a, V b, int left) {
+    const __mmask16 lanes = mask(left);
+    return _mm512_mask_cmp_ps_mask(lanes, a, b, _CMP_GE_OQ) == lanes;
+  }
 };
 #endif
 }  // namespace

@@ -1537,9 +1537,20 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
           // at 640 x 360: 1.8 s uncapped with leaves of 128, 0.7 s so (leaves of 256). With
           // a sphere in two instructions (dist3, min), leaves of 64 ran 10,000 spheres in 2.5 G
           // instructions (192: 3.6 G), 100 spheres in 0.77 G (96 and more: 1.0 G, the tape
-          // hardly split), molecule.json within 3 % of the best.
-          so.cap_per_side = 0.25f;
-          so.leaf_size = 64;
+          // hardly split).
+          // A cell keeps the shapes within about its cap plus the blends' k of it: where the
+          // field has smooth unions, whose k outreaches a small cell's cap, a cap twice as
+          // large keeps a few more shapes and halves the capped steps, and run_chain leaves
+          // out the spheres beyond a nearer one's blend, so a longer chain costs less than
+          // its length. On molecule.json (k = 0.026) half-cell caps and leaves of 128 took
+          // 101.9 ms a frame on 2 threads against 119.1 (the index 27 ms against 39, 2.6 M
+          // evaluations down to 1.8 M); caps of one and two cells gained no more. On 10,000
+          // sharp random spheres the same took 74.6 ms against 67.7 (the index 28 against 20).
+          // (Blended: most of the field's unions are smooth.)
+          const size_t smooth = tape.count(Op::SmoothMin);
+          const bool blended = smooth * 2 > smooth + tape.count(Op::Min);
+          so.cap_per_side = blended ? 0.5f : 0.25f;
+          so.leaf_size = blended ? 128 : 64;
           // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon +
           // L h, L the field's Lipschitz bound, 1 / relaxation under "auto").
           so.cap_floor = 2.f * (s.epsilon + s.normal_h / std::min(relaxation, 1.f));
