@@ -9,6 +9,7 @@
 //     ops and for random composed tapes; a decided choice is the value of the chosen argument.
 // Then tape simplification: on random scenes and boxes, the simplified tape gives the same
 // float and the same material at random points of the box.
+#include <array>
 #include <gtest/gtest.h>
 
 #include <bit>
@@ -800,6 +801,91 @@ TEST(Conformance, LongSphereChainsRunAsTheirTapes) {
       }
     }
   EXPECT_GT(compared, 8 * 20 * 10);
+}
+
+// Two cells' chains run together (run_chain_pair) give each chain's floats as run_chain
+// gives them alone, for every pair of lane counts up to a register; chains of mins, longer
+// chains and more points are refused.
+TEST(Conformance, SphereChainPairsRunAsEachAlone) {
+  std::mt19937 rng(seed(29));
+  TapeBuilder b;
+  SceneGen gen{rng, b};
+  std::vector<vec3> centre;
+  // (60 spheres: a cell along a chain keeps the spheres that approach it, each within the
+  // blend of the one before, up to the whole chain.)
+  const Tape t = values_only(sphere_chain(gen, 60, true, &centre));
+  IntervalEvaluator iv(t);
+  std::vector<Tape> cells(12);
+  std::vector<SphereChain> chains;
+  std::vector<uint32_t> idx;
+  std::vector<std::array<float, 3>> middle;
+  for (Tape& cell : cells) {
+    const vec3 c = centre[static_cast<size_t>(gen.pick(static_cast<int>(centre.size())))];
+    const float half = gen.u(0.01f, 0.04f);
+    iv.eval({c.x - half, c.x + half, false}, {c.y - half, c.y + half, false}, {c.z - half, c.z + half, false});
+    iv.specialise(&cell, (chains.size() % 2 ? 1.f : 0.5f) * half);
+    chains.push_back(sdfray::sphere_chain(cell, &idx));
+    ASSERT_EQ(chains.back().join, SphereChain::kSmooth) << cell.to_text();
+    ASSERT_LE(chains.back().count, 64u);  // (pairs take chains of up to 64 spheres)
+    ASSERT_GE(chains.back().count, 3u);
+    middle.push_back({c.x, c.y, c.z});
+  }
+#if defined(__AVX512F__)
+  constexpr int kPairs = 16;  // the lanes of a register, as the library was built
+#elif defined(__AVX2__) && defined(__FMA__)
+  constexpr int kPairs = 8;
+#else
+  constexpr int kPairs = 0;
+#endif
+  const int width = kPairs > 0 ? kPairs : 8;
+  int paired = 0, compared = 0;
+  for (size_t a = 0; a + 1 < cells.size(); ++a) {
+    const size_t bb = a + 1;
+    float x[2][16], y[2][16], z[2][16];
+    for (int s = 0; s < 2; ++s)
+      for (int i = 0; i < 16; ++i) {
+        const auto& c = middle[s ? bb : a];
+        x[s][i] = c[0] + gen.u(-0.1f, 0.1f), y[s][i] = c[1] + gen.u(-0.1f, 0.1f), z[s][i] = c[2] + gen.u(-0.1f, 0.1f);
+      }
+    for (int na = 1; na <= width; ++na)
+      for (int nb : {1, width / 2 + 1, width}) {
+        float pa[16], pb[16], sa[16], sb[16];
+        std::fill(pa, pa + 16, -7.f);
+        std::fill(pb, pb + 16, -7.f);
+        const bool ran = run_chain_pair(cells[a], chains[a], x[0], y[0], z[0], na, pa, cells[bb], chains[bb], x[1], y[1],
+                                        z[1], nb, pb, idx.data());
+        if (!ran) continue;  // (the portable build pairs nothing: checked below)
+        ++paired;
+        run_chain(cells[a], chains[a], idx.data(), x[0], y[0], z[0], na, sa);
+        run_chain(cells[bb], chains[bb], idx.data(), x[1], y[1], z[1], nb, sb);
+        for (int i = 0; i < na; ++i) {
+          EXPECT_TRUE(same(pa[i], sa[i])) << show(pa[i]) << " vs " << show(sa[i]);
+          compared += same(pa[i], sa[i]);
+        }
+        for (int i = 0; i < nb; ++i) {
+          EXPECT_TRUE(same(pb[i], sb[i])) << show(pb[i]) << " vs " << show(sb[i]);
+          compared += same(pb[i], sb[i]);
+        }
+        if (na < 16) {
+          EXPECT_EQ(pa[na], -7.f);  // lanes past n are not written
+        }
+        if (nb < 16) {
+          EXPECT_EQ(pb[nb], -7.f);
+        }
+      }
+  }
+  float x[32] = {}, o[32];
+  if (kPairs > 0) {
+    EXPECT_EQ(paired, 11 * width * 3);
+    EXPECT_EQ(compared, 11 * 3 * (width * (width + 1) / 2) + 11 * width * (1 + width / 2 + 1 + width));
+    // Refused: more points than a register, a chain of mins.
+    EXPECT_FALSE(run_chain_pair(cells[0], chains[0], x, x, x, width + 1, o, cells[1], chains[1], x, x, x, 1, o, idx.data()));
+    SphereChain mins = chains[1];
+    mins.join = SphereChain::kMin;
+    EXPECT_FALSE(run_chain_pair(cells[0], chains[0], x, x, x, 1, o, cells[1], mins, x, x, x, 1, o, idx.data()));
+  } else {
+    EXPECT_EQ(paired, 0);
+  }
 }
 
 TEST(Conformance, CeilingsShortenChainsOfSmoothUnions) {

@@ -621,6 +621,52 @@ void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3,
   for (; o0 + W < n; o0 += 2 * W) blocks(std::true_type{}, o0);
   if (o0 < n) blocks(std::false_type{}, o0);
 }
+// Two chains of smooth unions over two sets of up to R::kWidth points each (one block each)
+// and up to kRun spheres each: chain_blocks's steps for each, the distances of one and then
+// of the other, and then their joins interleaved: two chains of dependences, where one
+// block's joins leave the core waiting on each join's latency. The same floats as
+// chain_blocks.
+template <class R>
+void chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
+                float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb, const float* zb,
+                int nb, float* outb, const uint32_t* dist3) {
+  using V = typename R::V;
+  constexpr uint32_t kRun = 64;
+  V buf0[kRun], buf1[kRun];
+  uint32_t need0[kRun], need1[kRun];
+  // The distances of one chain, and the spheres that can change its running value.
+  auto distances = [&](const Tape& t, const SphereChain& c, const float* x, const float* y, const float* z, int n,
+                       V* buf, uint32_t* need) {
+    const Instr* code = t.code.data();
+    const uint32_t* idx = dist3 + c.first;
+    const V k = R::splat(c.k), x0 = R::load(x, n), y0 = R::load(y, n), z0 = R::load(z, n);
+    V m = R::splat(std::numeric_limits<float>::infinity());
+    uint32_t nn = 0;
+    for (uint32_t j = 0; j < c.count; ++j) {
+      const V d = R::dist(code[idx[j]], x0, y0, z0);
+      buf[j] = d;
+      const bool out_of_reach = R::all_ge(R::sub(d, m), k, n);
+      m = R::plain_min(m, d);
+      need[nn] = j;
+      nn += !out_of_reach;
+    }
+    return nn;
+  };
+  buf0[0] = buf1[0] = R::splat(0.f);  // (both chains have a first sphere: for the compiler)
+  const uint32_t n0 = distances(ta, ca, xa, ya, za, na, buf0, need0);
+  const uint32_t n1 = distances(tb, cb, xb, yb, zb, nb, buf1, need1);
+  const V k0 = R::splat(ca.k), k1 = R::splat(cb.k);
+  V a0 = buf0[0], a1 = buf1[0];  // (the first sphere is never left out)
+  uint32_t s = 1;
+  for (const uint32_t both = std::min(n0, n1); s < both; ++s)
+    a0 = R::smooth_far(a0, buf0[need0[s]], k0), a1 = R::smooth_far(a1, buf1[need1[s]], k1);
+  for (uint32_t s0 = s; s0 < n0; ++s0) a0 = R::smooth_far(a0, buf0[need0[s0]], k0);
+  for (uint32_t s1 = s; s1 < n1; ++s1) a1 = R::smooth_far(a1, buf1[need1[s1]], k1);
+  if (ca.capped) a0 = R::min(a0, R::splat(ca.cap));
+  if (cb.capped) a1 = R::min(a1, R::splat(cb.cap));
+  R::store(outa, na, a0);
+  R::store(outb, nb, a1);
+}
 #endif
 #if defined(__AVX512F__)
 // The chains in 512-bit registers (chain_blocks), sixteen lanes at a time: the same
@@ -675,6 +721,27 @@ struct Avx16 {
 };
 #endif
 }  // namespace
+
+bool run_chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
+                    float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb,
+                    const float* zb, int nb, float* outb, const uint32_t* dist3) {
+  auto fits = [](const SphereChain& c, int n, int width) {
+    return c.join == SphereChain::kSmooth && c.count >= 1 && c.count <= 64 && n > 0 && n <= width;
+  };
+#if defined(__AVX512F__)
+  if (!fits(ca, na, 16) || !fits(cb, nb, 16)) return false;
+  chain_pair<Avx16>(ta, ca, xa, ya, za, na, outa, tb, cb, xb, yb, zb, nb, outb, dist3);
+  return true;
+#elif defined(__AVX2__) && defined(__FMA__)
+  if (!fits(ca, na, 8) || !fits(cb, nb, 8)) return false;
+  chain_pair<Avx8>(ta, ca, xa, ya, za, na, outa, tb, cb, xb, yb, zb, nb, outb, dist3);
+  return true;
+#else
+  (void)ta, (void)ca, (void)xa, (void)ya, (void)za, (void)na, (void)outa, (void)tb, (void)cb, (void)xb, (void)yb,
+      (void)zb, (void)nb, (void)outb, (void)dist3, (void)fits;
+  return false;
+#endif
+}
 
 void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3, const float* x, const float* y,
                const float* z, int n, float* out, bool portable) {

@@ -103,5 +103,13 @@ SphereChain sphere_chain(const Tape& tape, std::vector<uint32_t>* dist3);
 // tests).
 void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3, const float* x, const float* y,
                const float* z, int n, float* out, bool portable = false);
+// Two chains of smooth unions at once, each over its own points, their joins interleaved
+// (one chain's joins wait on each other's latency): run_chain's floats for both. Only for
+// chains of smooth unions of at most 64 spheres over at most one register of points each
+// (16 with AVX-512, 8 with AVX2; never in the portable build): otherwise it returns false and
+// computes nothing.
+bool run_chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
+                    float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb,
+                    const float* zb, int nb, float* outb, const uint32_t* dist3);
 
 }  // namespace sdfray

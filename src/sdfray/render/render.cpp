@@ -227,20 +227,46 @@ class PacketField {
     int lane[L], place[L];
     for (int g = 0; g < ng; ++g) place[g] = count[g];
     for (int i = 0; i < n; ++i) lane[place[group[i]]++] = i;
+    // The lanes gathered in their groups' order, each group's at count[g]; the values and
+    // materials come back in the same places.
     alignas(64) float gx[L], gy[L], gz[L], gf[L];
     MaterialSample* gm = group_materials_;
+    for (int k = 0; k < n; ++k) {
+      const int j = lane[k];
+      gx[k] = x[j], gy[k] = y[j], gz[k] = z[j];
+    }
     for (int g = 0; g < ng; ++g) {
       const int first = count[g], size = count[g + 1] - first;
-      for (int k = 0; k < size; ++k) {
-        const int j = lane[first + k];
-        gx[k] = x[j], gy[k] = y[j], gz[k] = z[j];
+      // Two small groups whose tapes are chains of smooth unions run together (run_chain_pair).
+      if (!m && g + 1 < ng && pair(gid[g], gid[g + 1], first, size, count[g + 2] - count[g + 1], gx, gy, gz, gf)) {
+        ++g;
+        continue;
       }
-      one(gid[g], gx, gy, gz, size, gf, m ? gm : nullptr);
-      for (int k = 0; k < size; ++k) {
-        out[lane[first + k]] = gf[k];
-        if (m) m[lane[first + k]] = gm[k];
-      }
+      one(gid[g], gx + first, gy + first, gz + first, size, gf + first, m ? gm + first : nullptr);
     }
+    for (int k = 0; k < n; ++k) {
+      out[lane[k]] = gf[k];
+      if (m) m[lane[k]] = gm[k];
+    }
+  }
+  // run_chain_pair for groups a (from `first`, `na` lanes) and b (after it, `nb` lanes) of
+  // grouped(), when both tapes are chains it takes: false (nothing run) otherwise.
+  bool pair(uint32_t a, uint32_t b, int first, int na, int nb, const float* x, const float* y, const float* z,
+            float* out) {
+    if (a == 0 || b == 0) return false;
+    const SphereChain* ca = spatial_->chain(a);
+    const SphereChain* cb = spatial_->chain(b);
+    if (!ca || !cb) return false;
+    const Tape& ta = spatial_->value_tape(a);
+    const Tape& tb = spatial_->value_tape(b);
+    const int second = first + na;
+    if (!run_chain_pair(ta, *ca, x + first, y + first, z + first, na, out + first, tb, *cb, x + second, y + second,
+                        z + second, nb, out + second, spatial_->chain_dist3()))
+      return false;
+    groups += 2;
+    lanes += static_cast<uint64_t>(na + nb);
+    tape_instructions += ta.code.size() + tb.code.size();
+    return true;
   }
 
   static constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
