@@ -722,23 +722,29 @@ struct Avx16 {
 #endif
 }  // namespace
 
+bool chain_pairs(const SphereChain& c, int n) {
+#if defined(__AVX512F__)
+  constexpr int kWidth = 16;
+#elif defined(__AVX2__) && defined(__FMA__)
+  constexpr int kWidth = 8;
+#else
+  constexpr int kWidth = 0;
+#endif
+  return c.join == SphereChain::kSmooth && c.count >= 1 && c.count <= 64 && n > 0 && n <= kWidth;
+}
+
 bool run_chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
                     float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb,
                     const float* zb, int nb, float* outb, const uint32_t* dist3) {
-  auto fits = [](const SphereChain& c, int n, int width) {
-    return c.join == SphereChain::kSmooth && c.count >= 1 && c.count <= 64 && n > 0 && n <= width;
-  };
+  if (!chain_pairs(ca, na) || !chain_pairs(cb, nb)) return false;
 #if defined(__AVX512F__)
-  if (!fits(ca, na, 16) || !fits(cb, nb, 16)) return false;
   chain_pair<Avx16>(ta, ca, xa, ya, za, na, outa, tb, cb, xb, yb, zb, nb, outb, dist3);
   return true;
 #elif defined(__AVX2__) && defined(__FMA__)
-  if (!fits(ca, na, 8) || !fits(cb, nb, 8)) return false;
   chain_pair<Avx8>(ta, ca, xa, ya, za, na, outa, tb, cb, xb, yb, zb, nb, outb, dist3);
   return true;
 #else
-  (void)ta, (void)ca, (void)xa, (void)ya, (void)za, (void)na, (void)outa, (void)tb, (void)cb, (void)xb, (void)yb,
-      (void)zb, (void)nb, (void)outb, (void)dist3, (void)fits;
+  (void)ta, (void)xa, (void)ya, (void)za, (void)outa, (void)tb, (void)xb, (void)yb, (void)zb, (void)outb, (void)dist3;
   return false;
 #endif
 }

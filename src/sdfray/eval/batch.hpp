@@ -111,5 +111,7 @@ void run_chain(const Tape& tape, const SphereChain& chain, const uint32_t* dist3
 bool run_chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
                     float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb,
                     const float* zb, int nb, float* outb, const uint32_t* dist3);
+// Whether run_chain_pair takes this chain over n points.
+bool chain_pairs(const SphereChain& c, int n);
 
 }  // namespace sdfray

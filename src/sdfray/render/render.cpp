@@ -235,38 +235,49 @@ class PacketField {
       const int j = lane[k];
       gx[k] = x[j], gy[k] = y[j], gz[k] = z[j];
     }
+    // Small groups whose tapes are chains of smooth unions run two by two (run_chain_pair):
+    // one waits for the next (each group's values have their own places, so the order of
+    // the groups does not matter).
+    int waiting = -1;
     for (int g = 0; g < ng; ++g) {
       const int first = count[g], size = count[g + 1] - first;
-      // Two small groups whose tapes are chains of smooth unions run together (run_chain_pair).
-      if (!m && g + 1 < ng && pair(gid[g], gid[g + 1], first, size, count[g + 2] - count[g + 1], gx, gy, gz, gf)) {
-        ++g;
+      if (!m && pairs(gid[g], size)) {
+        if (waiting < 0) {
+          waiting = g;
+          continue;
+        }
+        pair(gid[waiting], gid[g], count[waiting], count[waiting + 1] - count[waiting], first, size, gx, gy, gz, gf);
+        waiting = -1;
         continue;
       }
       one(gid[g], gx + first, gy + first, gz + first, size, gf + first, m ? gm + first : nullptr);
+    }
+    if (waiting >= 0) {
+      const int first = count[waiting];
+      one(gid[waiting], gx + first, gy + first, gz + first, count[waiting + 1] - first, gf + first, nullptr);
     }
     for (int k = 0; k < n; ++k) {
       out[lane[k]] = gf[k];
       if (m) m[lane[k]] = gm[k];
     }
   }
-  // run_chain_pair for groups a (from `first`, `na` lanes) and b (after it, `nb` lanes) of
-  // grouped(), when both tapes are chains it takes: false (nothing run) otherwise.
-  bool pair(uint32_t a, uint32_t b, int first, int na, int nb, const float* x, const float* y, const float* z,
+  // Whether group `id` of `size` lanes runs in pairs (chain_pairs).
+  bool pairs(uint32_t id, int size) const {
+    if (id == 0) return false;
+    const SphereChain* c = spatial_->chain(id);
+    return c && chain_pairs(*c, size);
+  }
+  // run_chain_pair for groups a (`na` lanes from `fa`) and b (`nb` from `fb`) of grouped(),
+  // both of which pairs() takes.
+  void pair(uint32_t a, uint32_t b, int fa, int na, int fb, int nb, const float* x, const float* y, const float* z,
             float* out) {
-    if (a == 0 || b == 0) return false;
-    const SphereChain* ca = spatial_->chain(a);
-    const SphereChain* cb = spatial_->chain(b);
-    if (!ca || !cb) return false;
     const Tape& ta = spatial_->value_tape(a);
     const Tape& tb = spatial_->value_tape(b);
-    const int second = first + na;
-    if (!run_chain_pair(ta, *ca, x + first, y + first, z + first, na, out + first, tb, *cb, x + second, y + second,
-                        z + second, nb, out + second, spatial_->chain_dist3()))
-      return false;
+    run_chain_pair(ta, *spatial_->chain(a), x + fa, y + fa, z + fa, na, out + fa, tb, *spatial_->chain(b), x + fb,
+                   y + fb, z + fb, nb, out + fb, spatial_->chain_dist3());
     groups += 2;
     lanes += static_cast<uint64_t>(na + nb);
     tape_instructions += ta.code.size() + tb.code.size();
-    return true;
   }
 
   static constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
