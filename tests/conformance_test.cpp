@@ -657,7 +657,7 @@ TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
 // keep those near it. Both keep the whole tape's floats and materials inside the box.
 // n spheres of radius 0.032 along a random walk of steps of 0.03, each with a material,
 // joined left to right by smooth unions (k = 0.026) or by min; their centres in *centre.
-Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre) {
+Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre, float k = 0.026f) {
   vec3 c{0, 0, 0}, heading{1, 0, 0};
   Sym acc;
   for (int i = 0; i < n; ++i) {
@@ -666,7 +666,7 @@ Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre) 
     centre->push_back(c);
     Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
     Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
-    acc = i == 0 ? d : smooth ? smooth_min(acc, d, Sym(0.026f)) : min(acc, d);
+    acc = i == 0 ? d : smooth ? smooth_min(acc, d, Sym(k)) : min(acc, d);
   }
   return gen.b.finish(acc.id, 3);
 }
@@ -782,11 +782,14 @@ TEST(Conformance, LongSphereChainsRunAsTheirTapes) {
       PointEvaluator point(t);
       for (int trial = 0; trial < 20; ++trial) {
         float x[40], y[40], z[40], avx[40], portable[40];
+        // Lanes near spheres picked anew for each (trials 0 to 9 close, 10 to 14 farther),
+        // or, as a cell's points are, all near one sphere (15 to 19).
+        const vec3 shared = centre[static_cast<size_t>(gen.pick(spheres))];
         for (int i = 0; i < 40; ++i) {
-          const vec3 c = centre[static_cast<size_t>(gen.pick(spheres))];
-          const float r = trial < 10 ? 0.06f : 0.3f;
+          const vec3 c = trial >= 15 ? shared : centre[static_cast<size_t>(gen.pick(spheres))];
+          const float r = trial < 10 ? 0.06f : trial < 15 ? 0.3f : 0.03f;
           x[i] = c.x + gen.u(-r, r), y[i] = c.y + gen.u(-r, r), z[i] = c.z + gen.u(-r, r);
-          if (i % 11 == 5) y[i] = awk[static_cast<size_t>(gen.pick(static_cast<int>(awk.size())))];
+          if (i % 11 == 5 && trial < 15) y[i] = awk[static_cast<size_t>(gen.pick(static_cast<int>(awk.size())))];
         }
         const int n = 1 + gen.pick(40);
         run_chain(t, ch, idx.data(), x, y, z, n, avx);
@@ -812,22 +815,28 @@ TEST(Conformance, SphereChainPairsRunAsEachAlone) {
   SceneGen gen{rng, b};
   std::vector<vec3> centre;
   // (60 spheres: a cell along a chain keeps the spheres that approach it, each within the
-  // blend of the one before, up to the whole chain.)
-  const Tape t = values_only(sphere_chain(gen, 60, true, &centre));
-  IntervalEvaluator iv(t);
+  // blend of the one before, up to the whole chain.) Two chains of two blends, their cells
+  // taken in turn, so that each pair joins two blends.
+  std::vector<vec3> centre2;
+  const Tape tapes[2] = {values_only(sphere_chain(gen, 60, true, &centre)),
+                         values_only(sphere_chain(gen, 60, true, &centre2, 0.05f))};
+  IntervalEvaluator ivs[2] = {IntervalEvaluator(tapes[0]), IntervalEvaluator(tapes[1])};
   std::vector<Tape> cells(12);
   std::vector<SphereChain> chains;
   std::vector<uint32_t> idx;
   std::vector<std::array<float, 3>> middle;
   for (Tape& cell : cells) {
-    const vec3 c = centre[static_cast<size_t>(gen.pick(static_cast<int>(centre.size())))];
+    const int which = static_cast<int>(chains.size() % 2);
+    const std::vector<vec3>& along = which ? centre2 : centre;
+    IntervalEvaluator& iv = ivs[which];
+    const vec3 c = along[static_cast<size_t>(gen.pick(static_cast<int>(along.size())))];
     const float half = gen.u(0.01f, 0.04f);
     iv.eval({c.x - half, c.x + half, false}, {c.y - half, c.y + half, false}, {c.z - half, c.z + half, false});
-    iv.specialise(&cell, (chains.size() % 2 ? 1.f : 0.5f) * half);
+    iv.specialise(&cell, (chains.size() % 4 < 2 ? 1.f : 0.5f) * half);
     chains.push_back(sdfray::sphere_chain(cell, &idx));
     ASSERT_EQ(chains.back().join, SphereChain::kSmooth) << cell.to_text();
-    ASSERT_LE(chains.back().count, 64u);  // (pairs take chains of up to 64 spheres)
     ASSERT_GE(chains.back().count, 3u);
+    EXPECT_EQ(chains.back().k, which ? 0.05f : 0.026f);
     middle.push_back({c.x, c.y, c.z});
   }
 #if defined(__AVX512F__)
@@ -883,6 +892,17 @@ TEST(Conformance, SphereChainPairsRunAsEachAlone) {
     SphereChain mins = chains[1];
     mins.join = SphereChain::kMin;
     EXPECT_FALSE(run_chain_pair(cells[0], chains[0], x, x, x, 1, o, cells[1], mins, x, x, x, 1, o, idx.data()));
+    // ... and a chain of more than 64 spheres (the whole of one of 65).
+    std::vector<vec3> unused;
+    const Tape long_chain = values_only(sphere_chain(gen, 65, true, &unused));
+    std::vector<uint32_t> long_idx;
+    const SphereChain lc = sdfray::sphere_chain(long_chain, &long_idx);
+    ASSERT_EQ(lc.count, 65u);
+    EXPECT_FALSE(run_chain_pair(long_chain, lc, x, x, x, 1, o, long_chain, lc, x, x, x, 1, o, long_idx.data()));
+    EXPECT_FALSE(chain_pairs(lc, 1));
+    SphereChain sixty_four = lc;
+    sixty_four.count = 64;
+    EXPECT_TRUE(chain_pairs(sixty_four, 1));
   } else {
     EXPECT_EQ(paired, 0);
   }

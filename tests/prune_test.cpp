@@ -506,6 +506,47 @@ TEST(Prune, TilesWhoseConesMissAreTheBackground) {
     for (int x : {63, 64, 95, 96}) EXPECT_EQ(each.aov.reason[static_cast<size_t>(y) * 160 + x], 0.f) << x << "," << y;
 }
 
+// A field of smooth unions (200 spheres along a random walk, k = 0.04, as molecules are
+// drawn): cells capped at half their side, their tapes chains of smooth unions that the
+// batch evaluator runs two groups at a time (run_chain_pair), and the image the unpruned one.
+TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  float c[3] = {-0.6f, 0.f, 0.f}, h[3] = {1.f, 0.f, 0.f};
+  std::string acc;
+  for (int i = 0; i < 200; ++i) {
+    float n = 0.f;
+    for (int a = 0; a < 3; ++a) h[a] = h[a] * 3.f + u(rng), n += h[a] * h[a];
+    n = std::sqrt(n);
+    for (int a = 0; a < 3; ++a) h[a] /= n, c[a] = std::clamp(c[a] + 0.05f * h[a], -0.8f, 0.8f);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "sphere(0.09).translate([%.4f, %.4f, %.4f])", c[0], c[1], c[2]);
+    acc = i == 0 ? std::string(buf) : "smooth_union(" + acc + ", " + buf + ", 0.04)";
+  }
+  const Scene s = test::must_load("render { width: 128, height: 72 }\ncamera { eye: [0.4, 0.9, -2.2], target: [0, 0, 0], "
+                                  "fov: 45deg }\nscene = " + acc + ";\n");
+  RenderResult pruned = render_with(s, RenderOptions::Prune::On);
+  RenderResult whole = render_with(s, RenderOptions::Prune::Off);
+  ASSERT_TRUE(pruned.stats.pruned);
+  EXPECT_EQ(pruned.stats.prune.cap_per_side, 0.5f);
+  EXPECT_GT(pruned.stats.prune.chains, 100u);  // the cells' tapes are chains
+  double sum = 0;
+  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
+  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
+  int reason_changed = 0;
+  for (size_t i = 0; i < pruned.aov.reason.size(); ++i) {
+    if (pruned.aov.reason[i] != whole.aov.reason[i]) {
+      ++reason_changed;
+      continue;
+    }
+    if (whole.aov.reason[i] == 0.f) {
+      ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
+    }
+  }
+  EXPECT_LE(reason_changed, 3);
+  EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
+}
+
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
 // evaluations (nor do crossings of empty cells): on a tight budget the pruned render runs out
 // of steps less often than the unpruned one.

@@ -471,6 +471,9 @@ void chain_lanes(const Tape& tape, const SphereChain& c, const uint32_t* dist3, 
   for (int i = 0; i < count; ++i) out[i] = acc[i];
 }
 
+// Spheres whose distances chain_blocks and chain_pair buffer at once (chain_pair takes chains
+// of at most this many).
+constexpr uint32_t kChainRun = 64;
 #if defined(__AVX2__) && defined(__FMA__)
 // The same in AVX registers (chain_blocks; GCC left chain_lanes<8>'s smooth minimums
 // scalar), read and written in place (a partial block by masks: copies into padded arrays
@@ -554,7 +557,7 @@ void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3,
                   const float* z, int n, float* out) {
   using V = typename R::V;
   constexpr int W = R::kWidth;
-  constexpr uint32_t kRun = 64;  // spheres whose distances are buffered at once
+  constexpr uint32_t kRun = kChainRun;
   const Instr* code = tape.code.data();
   const uint32_t* idx = dist3 + c.first;
   const V k = R::splat(kSmoothJoin ? c.k : 0.f);
@@ -631,7 +634,7 @@ void chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const fl
                 float* outa, const Tape& tb, const SphereChain& cb, const float* xb, const float* yb, const float* zb,
                 int nb, float* outb, const uint32_t* dist3) {
   using V = typename R::V;
-  constexpr uint32_t kRun = 64;
+  constexpr uint32_t kRun = kChainRun;
   V buf0[kRun], buf1[kRun];
   uint32_t need0[kRun], need1[kRun];
   // The distances of one chain, and the spheres that can change its running value.
@@ -730,7 +733,7 @@ bool chain_pairs(const SphereChain& c, int n) {
 #else
   constexpr int kWidth = 0;
 #endif
-  return c.join == SphereChain::kSmooth && c.count >= 1 && c.count <= 64 && n > 0 && n <= kWidth;
+  return c.join == SphereChain::kSmooth && c.count >= 1 && c.count <= kChainRun && n > 0 && n <= kWidth;
 }
 
 bool run_chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const float* ya, const float* za, int na,
