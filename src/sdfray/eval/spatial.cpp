@@ -26,19 +26,26 @@ bool has_choice(const Tape& t) {
 }
 
 // Equal tapes are stored once: a hash of the instructions finds the candidates, which are
-// then compared (Tape::same_as).
+// then compared (Tape::same_as). Four instructions at a time, each into a running value of
+// its own (one running value stood on a chain of multiplies, three per instruction: 7 % of
+// molecule.json's index).
 uint64_t hash_of(const Tape& t) {
-  uint64_t h = 0x9e3779b97f4a7c15ull ^ t.code.size();
-  auto mix = [&](uint64_t v) {
-    h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
-    h *= 0xff51afd7ed558ccdull;
+  constexpr uint64_t kOdd = 0x9e3779b97f4a7c15ull, kMul = 0xff51afd7ed558ccdull;
+  auto word = [](const Instr& in) {
+    const uint64_t w0 = static_cast<uint64_t>(static_cast<uint8_t>(in.op)) | (static_cast<uint64_t>(in.a) << 8);
+    const uint64_t w1 = static_cast<uint64_t>(in.b) | (static_cast<uint64_t>(in.c) << 32);  // (all 32 bits: dist3's offsets)
+    const uint64_t w2 = static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm));
+    return (w0 * kMul) ^ (w1 * kOdd) ^ (w2 << 17 | w2 >> 47) ^ w2;
   };
-  for (const Instr& in : t.code) {
-    mix(static_cast<uint64_t>(static_cast<uint8_t>(in.op)) | (static_cast<uint64_t>(in.a) << 8));
-    mix(static_cast<uint64_t>(in.b) | (static_cast<uint64_t>(in.c) << 32));  // (all 32 bits: dist3's offsets)
-    mix(static_cast<uint64_t>(std::bit_cast<uint32_t>(in.imm)));
-  }
-  return h ^ (h >> 29);
+  auto mix = [](uint64_t h, uint64_t v) { return (h ^ v ^ (h >> 31)) * kMul; };
+  uint64_t h[4] = {kOdd ^ t.code.size(), kMul, kOdd * 3, kMul * 5};
+  const size_t n = t.code.size();
+  size_t i = 0;
+  for (; i + 4 <= n; i += 4)
+    for (int j = 0; j < 4; ++j) h[j] = mix(h[j], word(t.code[i + j]));
+  for (; i < n; ++i) h[0] = mix(h[0], word(t.code[i]));
+  const uint64_t r = mix(mix(mix(h[0], h[1]), h[2]), h[3]);
+  return r ^ (r >> 29);
 }
 using TapeIndex = std::unordered_multimap<uint64_t, uint32_t>;
 
