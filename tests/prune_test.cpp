@@ -322,6 +322,26 @@ RenderResult render_with(const Scene& s, RenderOptions::Prune p) {
   return render(s, o);
 }
 
+// The same picture within a small fraction of a level, hits within epsilon of each other,
+// the same way of ending for (nearly) every ray, and the shapes in the picture.
+void expect_same_picture(const RenderResult& pruned, const RenderResult& whole, float epsilon) {
+  double sum = 0;
+  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
+  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
+  int reason_changed = 0;
+  for (size_t i = 0; i < pruned.aov.reason.size(); ++i) {
+    if (pruned.aov.reason[i] != whole.aov.reason[i]) {
+      ++reason_changed;
+      continue;
+    }
+    if (whole.aov.reason[i] == 0.f) {
+      ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * epsilon) << i;
+    }
+  }
+  EXPECT_LE(reason_changed, 3);
+  EXPECT_GT(pruned.stats.reasons[0], 500u);  // the shapes are in the picture
+}
+
 TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   Scene s = test::must_load(sphere_scene(300, 96, 54));
   RenderResult pruned = render_with(s, RenderOptions::Prune::On);
@@ -333,21 +353,7 @@ TEST(Prune, PrunedRenderIsTheUnprunedOne3D) {
   // Crossing empty cells changes where the steps fall, not what they find: the same image
   // within a small fraction of a level, hits within epsilon of each other, and the same way
   // of ending for (nearly) every ray.
-  double sum = 0;
-  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
-  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
-  int reason_changed = 0;
-  for (size_t i = 0; i < pruned.aov.reason.size(); ++i) {
-    if (pruned.aov.reason[i] != whole.aov.reason[i]) {
-      ++reason_changed;
-      continue;
-    }
-    if (whole.aov.reason[i] == 0.f) {
-      ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
-    }
-  }
-  EXPECT_LE(reason_changed, 3);
-  EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
+  expect_same_picture(pruned, whole, s.render.epsilon);
   // Far fewer instructions per evaluation than the whole tape (rays leaving the shape's box
   // end there, instead of evaluating the whole tape outside the index).
   const double per_eval = static_cast<double>(pruned.stats.tape_instructions) / pruned.stats.tape_groups;
@@ -530,21 +536,7 @@ TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
   ASSERT_TRUE(pruned.stats.pruned);
   EXPECT_EQ(pruned.stats.prune.cap_per_side, 0.5f);
   EXPECT_GT(pruned.stats.prune.chains, 100u);  // the cells' tapes are chains
-  double sum = 0;
-  for (size_t i = 0; i < pruned.image.rgb.size(); ++i) sum += std::abs(pruned.image.rgb[i] - whole.image.rgb[i]);
-  EXPECT_LT(sum / pruned.image.rgb.size(), 0.1) << "mean difference in levels";
-  int reason_changed = 0;
-  for (size_t i = 0; i < pruned.aov.reason.size(); ++i) {
-    if (pruned.aov.reason[i] != whole.aov.reason[i]) {
-      ++reason_changed;
-      continue;
-    }
-    if (whole.aov.reason[i] == 0.f) {
-      ASSERT_NEAR(pruned.aov.depth[i], whole.aov.depth[i], 4 * s.render.epsilon) << i;
-    }
-  }
-  EXPECT_LE(reason_changed, 3);
-  EXPECT_GT(pruned.stats.reasons[0], 500u);  // the spheres are in the picture
+  expect_same_picture(pruned, whole, s.render.epsilon);
 }
 
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
