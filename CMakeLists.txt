@@ -44,6 +44,7 @@ add_library(sdfray_core STATIC
   src/sdfray/eval/batch.cpp
   src/sdfray/eval/jit.cpp
   src/sdfray/eval/spatial.cpp
+  src/sdfray/eval/trim.cpp
   src/sdfray/render/render.cpp
   src/sdfray/render/sign_picture.cpp
   src/sdfray/check/lipschitz.cpp

@@ -29,6 +29,7 @@
 #include "sdfray/eval/jit.hpp"
 #include "sdfray/eval/point.hpp"
 #include "sdfray/eval/run.hpp"
+#include "sdfray/eval/trim.hpp"
 #include "sdfray/ir/builder.hpp"
 #include "sdfray/ir/simplify.hpp"
 #include "sdfray/lang/evaluate.hpp"
@@ -655,14 +656,15 @@ TEST(Conformance, SimplifiedTapesAgreeInsideTheirBoxes) {
 // the walk's last spheres: the interval of the prefix overlaps the near spheres', so the
 // interval choices alone keep the spheres that approach the box one by one; the ceilings
 // keep those near it. Both keep the whole tape's floats and materials inside the box.
-// n spheres of radius 0.032 along a random walk of steps of 0.03, each with a material,
-// joined left to right by smooth unions (k = 0.026) or by min; their centres in *centre.
-Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre, float k = 0.026f) {
+// n spheres of radius 0.032 along a random walk of steps of 0.03 (or `step`), each with a
+// material, joined left to right by smooth unions (k = 0.026) or by min; their centres in *centre.
+Tape sphere_chain(SceneGen& gen, int n, bool smooth, std::vector<vec3>* centre, float k = 0.026f,
+                  float step = 0.03f) {
   vec3 c{0, 0, 0}, heading{1, 0, 0};
   Sym acc;
   for (int i = 0; i < n; ++i) {
     heading = normalize(heading * 4.f + vec3{gen.u(-1, 1), gen.u(-1, 1), gen.u(-1, 1)});
-    c = c + heading * 0.03f;
+    c = c + heading * step;
     centre->push_back(c);
     Sym px = gen.x() - c.x, py = gen.y() - c.y, pz = gen.z() - c.z;
     Sym d = gen.tag(sqrt(fma(px, px, fma(py, py, pz * pz))) - 0.032f);
@@ -760,6 +762,102 @@ TEST(Conformance, SphereChainsRunAsTheirTapes) {
   EXPECT_EQ(one.count, 1u);
   EXPECT_TRUE(one.capped);
   EXPECT_EQ(one.cap, 0.125f);
+}
+
+// Trimmed chains (eval/trim.hpp): a cell tape of a chain of smooth unions, specialised over a
+// box (capped and not), trimmed over the same box, gives the cell tape's floats at every point
+// of the box: at random points, at its corners and on its faces. Boxes of several sizes, on
+// the chain and beside it, for two blends and two spacings; the trim must leave out a good
+// part of what the intervals kept where the spheres approach the box one by one, and the
+// trimmed tape is still a chain. Chains of mins, other tapes and boxes that are not finite are
+// refused.
+TEST(Conformance, TrimmedChainsKeepTheirFloats) {
+  std::mt19937 rng(seed(29));
+  size_t cell_spheres = 0, trimmed_spheres = 0, compared = 0;
+  int boxes = 0, trimmed = 0;
+  TrimWork work;
+  // Steps of 0.03 with blends of 0.026 and 0.05 (neighbours within a blend of each other), and
+  // of 0.06 (as far apart as molecule.json's atoms are, for its blend).
+  for (auto [k, step] : {std::pair{0.026f, 0.03f}, std::pair{0.05f, 0.03f}, std::pair{0.026f, 0.06f}, std::pair{0.04f, 0.05f}}) {
+    TapeBuilder b;
+    SceneGen gen{rng, b};
+    std::vector<vec3> centre;
+    const Tape t = values_only(sphere_chain(gen, 120, true, &centre, k, step));
+    size_t before = cell_spheres, after = trimmed_spheres;
+    IntervalEvaluator iv(t);
+    for (int trial = 0; trial < 150; ++trial) {
+      const vec3 c = centre[static_cast<size_t>(gen.pick(static_cast<int>(centre.size())))] +
+                     vec3{gen.u(-0.1f, 0.1f), gen.u(-0.1f, 0.1f), gen.u(-0.1f, 0.1f)} * (trial % 2 ? 1.f : 0.2f);
+      const float half = trial % 5 == 0 ? gen.u(0.05f, 0.2f) : gen.u(0.003f, 0.05f);
+      const Interval box[3] = {{c.x - half, c.x + half, false}, {c.y - half, c.y + half, false},
+                               {c.z - half, c.z + half, false}};
+      iv.eval(box[0], box[1], box[2]);
+      Tape cell;
+      iv.specialise(&cell, trial % 3 == 0 ? IntervalEvaluator::kNoCap : std::max(0.5f * half, 0.01f));
+      std::vector<uint32_t> idx;
+      const SphereChain ch = sdfray::sphere_chain(cell, &idx);
+      ASSERT_NE(ch.join, SphereChain::kNone) << cell.to_text();
+      if (ch.count < 2) continue;  // (one sphere: nothing to trim)
+      ++boxes;
+      cell_spheres += ch.count;
+      Tape out;
+      if (!trim_chain(cell, box, work, &out)) {
+        trimmed_spheres += ch.count;
+        continue;
+      }
+      ++trimmed;
+      std::vector<uint32_t> idx2;
+      const SphereChain tc = sdfray::sphere_chain(out, &idx2);
+      ASSERT_NE(tc.join, SphereChain::kNone) << out.to_text();
+      ASSERT_LT(tc.count, ch.count);
+      EXPECT_EQ(tc.capped, ch.capped);
+      trimmed_spheres += tc.count;
+      PointEvaluator whole(cell), part(out);
+      auto check = [&](float x, float y, float z) {
+        const float a = whole.eval(x, y, z), v = part.eval(x, y, z);
+        ASSERT_TRUE(same(a, v)) << "at (" << show(x) << ", " << show(y) << ", " << show(z) << "): " << show(a)
+                                << " vs " << show(v) << "\ncell:\n" << cell.to_text() << "trimmed:\n" << out.to_text();
+        ++compared;
+      };
+      for (int i = 0; i < 8; ++i)
+        check(i & 1 ? box[0].hi : box[0].lo, i & 2 ? box[1].hi : box[1].lo, i & 4 ? box[2].hi : box[2].lo);
+      for (int i = 0; i < 400; ++i) {
+        float p[3] = {sample(box[0], rng), sample(box[1], rng), sample(box[2], rng)};
+        if (i % 4 == 0) p[i / 4 % 3] = i % 8 == 0 ? box[i / 4 % 3].lo : box[i / 4 % 3].hi;  // on a face
+        check(p[0], p[1], p[2]);
+      }
+    }
+    std::fprintf(stderr, "k %g, steps %g: %zu spheres in the cells, %zu trimmed\n", k, step, cell_spheres - before,
+                 trimmed_spheres - after);
+    if (k == 0.026f && step == 0.03f) {
+      // Measured: 7,954 spheres in the cells, 5,109 trimmed (a chain whose neighbours all
+      // blend keeps more; 0.05 blends reach past every step).
+      EXPECT_LT((trimmed_spheres - after) * 4, (cell_spheres - before) * 3);
+    }
+  }
+  std::fprintf(stderr, "%d boxes, %d trimmed: %zu spheres in the cells, %zu trimmed\n", boxes, trimmed, cell_spheres,
+               trimmed_spheres);
+  EXPECT_EQ(compared, static_cast<size_t>(trimmed) * 408);
+  EXPECT_GT(trimmed * 4, boxes);
+  // Refused: a chain of mins, a tape that is not a chain, a box that is not finite.
+  TapeBuilder b;
+  SceneGen gen{rng, b};
+  std::vector<vec3> centre;
+  const Tape mins = values_only(sphere_chain(gen, 30, false, &centre));
+  const Interval near[3] = {{centre[29].x - 0.01f, centre[29].x + 0.01f, false},
+                            {centre[29].y - 0.01f, centre[29].y + 0.01f, false},
+                            {centre[29].z - 0.01f, centre[29].z + 0.01f, false}};
+  Tape out;
+  out.code.push_back(Instr{Op::Const, 0, 0, 0, 3.f});
+  EXPECT_FALSE(trim_chain(mins, near, work, &out));
+  const Tape smooth = values_only(sphere_chain(gen, 30, true, &centre));
+  EXPECT_FALSE(trim_chain(sphere_chain(gen, 30, true, &centre), near, work, &out));  // (material tags)
+  Interval open[3] = {near[0], near[1], {-std::numeric_limits<float>::infinity(), 0.f, false}};
+  EXPECT_FALSE(trim_chain(smooth, open, work, &out));
+  open[2] = {0.f, 0.f, true};
+  EXPECT_FALSE(trim_chain(smooth, open, work, &out));
+  ASSERT_EQ(out.code.size(), 1u);  // left alone
+  EXPECT_EQ(out.code[0].imm, 3.f);
 }
 
 // Whole chains, longer than the run of spheres run_chain buffers at once (64), at points

@@ -512,10 +512,9 @@ TEST(Prune, TilesWhoseConesMissAreTheBackground) {
     for (int x : {63, 64, 95, 96}) EXPECT_EQ(each.aov.reason[static_cast<size_t>(y) * 160 + x], 0.f) << x << "," << y;
 }
 
-// A field of smooth unions (200 spheres along a random walk, k = 0.04, as molecules are
-// drawn): cells capped at half their side, their tapes chains of smooth unions that the
-// batch evaluator runs two groups at a time (run_chain_pair), and the image the unpruned one.
-TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
+// 200 spheres of radius 0.09 (or r) along a random walk of steps of 0.05, joined by smooth
+// unions of k = 0.04 (or k; as molecules are drawn), and a camera on them.
+std::string blended_walk_scene(const char* r = "0.09", const char* k = "0.04") {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(-1.f, 1.f);
   float c[3] = {-0.6f, 0.f, 0.f}, h[3] = {1.f, 0.f, 0.f};
@@ -526,11 +525,69 @@ TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
     n = std::sqrt(n);
     for (int a = 0; a < 3; ++a) h[a] /= n, c[a] = std::clamp(c[a] + 0.05f * h[a], -0.8f, 0.8f);
     char buf[160];
-    std::snprintf(buf, sizeof buf, "sphere(0.09).translate([%.4f, %.4f, %.4f])", c[0], c[1], c[2]);
-    acc = i == 0 ? std::string(buf) : "smooth_union(" + acc + ", " + buf + ", 0.04)";
+    std::snprintf(buf, sizeof buf, "sphere(%s).translate([%.4f, %.4f, %.4f])", r, c[0], c[1], c[2]);
+    acc = i == 0 ? std::string(buf) : "smooth_union(" + acc + ", " + buf + ", " + k + ")";
   }
-  const Scene s = test::must_load("render { width: 128, height: 72 }\ncamera { eye: [0.4, 0.9, -2.2], target: [0, 0, 0], "
-                                  "fov: 45deg }\nscene = " + acc + ";\n");
+  return "render { width: 128, height: 72 }\ncamera { eye: [0.4, 0.9, -2.2], target: [0, 0, 0], fov: 45deg }\n"
+         "scene = " + acc + ";\n";
+}
+
+// Cells of a field of smooth unions, capped as a marcher's are, with their chains trimmed
+// (SpatialOptions::trim): each cell's tape computes min(f, its cap) of the whole tape's f, bit
+// for bit, at random points; the trimmed cells are fewer and shorter near the surface than the
+// untrimmed ones; and the index is the same on three threads.
+TEST(Prune, TrimmedChainCellsComputeTheCappedField) {
+  const Tape tape = values_only(compile(test::must_load(blended_walk_scene("0.05", "0.02"))));
+  ASSERT_EQ(tape.code.size(), 400u);  // a dist3 and a join a sphere, and the blend
+  const Bounds region = Bounds::box(vec3(-1.f), vec3(1.f));
+  SpatialOptions o = SpatialOptions::for_dim(3);
+  o.top = 5;
+  o.block = 2;
+  o.cap_per_side = 0.5f;
+  o.cap_floor = 0.01f;
+  o.leaf_size = 96;
+  SpatialOptions plain = o;
+  plain.trim = false;
+  SpatialField field(tape, region, 3, o), untrimmed(tape, region, 3, plain);
+  PointEvaluator whole(tape);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  size_t capped = 0, near = 0, work = 0, work_untrimmed = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p{u(rng), u(rng), u(rng)};
+    const uint32_t id = field.tape_at(p.x, p.y, p.z);
+    if (std::fabs(whole.eval(p)) < 0.05f) {
+      work += field.tape(id).code.size();
+      work_untrimmed += untrimmed.tape(untrimmed.tape_at(p.x, p.y, p.z)).code.size();
+    }
+    PointEvaluator pe(field.tape(id));
+    const float f = whole.eval(p), cap = field.tape_cap(id), g = pe.eval(p);
+    ASSERT_EQ(std::bit_cast<uint32_t>(g), std::bit_cast<uint32_t>(std::min(f, cap)))
+        << p.x << " " << p.y << " " << p.z << ": " << g << " against " << f << " capped at " << cap;
+    capped += f > cap;
+    near += f < o.cap_floor;
+  }
+  std::fprintf(stderr, "near the surface: %zu instructions trimmed, %zu not; cells %zu and %zu\n", work,
+               work_untrimmed, field.stats().cells, untrimmed.stats().cells);
+  // Measured: 26,119 instructions against 29,452 in 3,161 cells against 10,705 (the trimmed
+  // tapes reach the leaves' size sooner).
+  EXPECT_LT(work, work_untrimmed);
+  EXPECT_LT(field.stats().cells * 2, untrimmed.stats().cells);
+  EXPECT_GT(capped, 1000u);
+  EXPECT_GT(near, 100u);
+  SpatialOptions three = o;
+  three.threads = 3;
+  SpatialField parallel(tape, region, 3, three);
+  ASSERT_EQ(parallel.tape_count(), field.tape_count());
+  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
+  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+}
+
+// A field of smooth unions (blended_walk_scene): cells capped at half their side, their tapes
+// chains of smooth unions that the batch evaluator runs two groups at a time
+// (run_chain_pair), and the image the unpruned one.
+TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
+  const Scene s = test::must_load(blended_walk_scene());
   RenderResult pruned = render_with(s, RenderOptions::Prune::On);
   RenderResult whole = render_with(s, RenderOptions::Prune::Off);
   ASSERT_TRUE(pruned.stats.pruned);

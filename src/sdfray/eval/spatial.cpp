@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "sdfray/eval/interval.hpp"
+#include "sdfray/eval/trim.hpp"
 #include "sdfray/ir/simplify.hpp"
 
 namespace sdfray {
@@ -196,6 +197,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     // its own); a deque, so that growing it moves no tape in use.
     std::deque<std::array<Tape, 8>> scratch;
     std::deque<IntervalBatch> batches;  // per depth: the children of the cell being split
+    std::deque<Tape> trimmed;            // per depth: a cell's trimmed chain (trim_chain)
+    TrimWork trim;
     std::vector<Cell>* cells = nullptr;
     std::vector<Leaf>* leaves = nullptr;
     std::vector<Tape>* tapes = nullptr;
@@ -327,7 +330,13 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
     if (!given_r) iv.specialise(own, cap_at(depth));  // the choices, the ceilings, the simplified tape
     // A cell evaluated with its siblings but given no tape (needs_no_tape) becomes a leaf
     // with a tape already stored; it stands for its parent's here.
-    const Tape& mine = given_r && !given ? parent : *own;
+    const Tape* chosen = given_r && !given ? &parent : own;
+    if (options.trim && chosen == own) {
+      // (A chain of smooth unions: its spheres that cannot matter here, by affine bounds.)
+      if (c.trimmed.size() <= static_cast<size_t>(depth)) c.trimmed.resize(depth + 1);
+      if (trim_chain(*own, box, c.trim, &c.trimmed[depth])) chosen = &c.trimmed[depth];
+    }
+    const Tape& mine = *chosen;
     const bool shrank = mine.code.size() < parent.code.size();
     const Tape& t = shrank ? mine : parent;
     const size_t n = t.code.size();
@@ -454,6 +463,8 @@ void SpatialField::build_grid(Builder& b, Grid& g, const Bounds& region, int top
         std::swap(c.iv, work.iv);
         std::swap(c.scratch, work.scratch);
         std::swap(c.batches, work.batches);
+        std::swap(c.trimmed, work.trimmed);
+        std::swap(c.trim, work.trim);
       };
       for (size_t q; (q = next.fetch_add(1)) < todo.size();) {
         const size_t k = todo[q];

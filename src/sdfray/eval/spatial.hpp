@@ -1,7 +1,8 @@
 // A pruned field: the region split into cells, each holding the tape specialised to its box.
 // A cell's tape comes from its parent's by interval evaluation over the cell (eval/interval.hpp)
-// and simplification (ir/simplify.hpp), so at any point of a cell the cell's tape computes the
-// same float as the whole tape, bit for bit, and the same material. Far from the surface a cell
+// and simplification (ir/simplify.hpp), and a chain of smooth unions of spheres is trimmed
+// further by affine bounds (eval/trim.hpp), so at any point of a cell the cell's tape computes
+// the same float as the whole tape, bit for bit, and the same material. Far from the surface a cell
 // keeps the few instructions of the one or two shapes that can be nearest; the cost of an
 // evaluation then grows with what is near the point, not with the size of the scene.
 //
@@ -56,6 +57,9 @@ struct SpatialOptions {
   // 3D: no point outside the region lies where the field may be at or below skip_above (the
   // region holds the shape's bounds): clearance() then counts the space around it as free.
   bool outside_free = false;
+  // Cells' chains of smooth unions of spheres trimmed by affine bounds (eval/trim.hpp): the
+  // spheres that interval arithmetic keeps but that cannot change the cell's floats go.
+  bool trim = true;
   static SpatialOptions for_dim(int dim) {
     SpatialOptions o;
     if (dim == 2) {

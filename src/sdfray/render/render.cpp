@@ -1583,11 +1583,15 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
           // 101.9 ms a frame on 2 threads against 119.1 (the index 27 ms against 39, 2.6 M
           // evaluations down to 1.8 M); caps of one and two cells gained no more. On 10,000
           // sharp random spheres the same took 74.6 ms against 67.7 (the index 28 against 20).
+          // With the chains trimmed (SpatialOptions::trim) a blended cell's tape shrinks
+          // faster, and leaves of 96 balance the index against the evaluations: on
+          // molecule.json 110.4 ms against 113.3 with leaves of 128 and 114.6 with 64
+          // (medians of eleven, alternating; the index 27, 22 and 39 ms).
           // (Blended: most of the field's unions are smooth.)
           const size_t smooth = tape.count(Op::SmoothMin);
           const bool blended = smooth * 2 > smooth + tape.count(Op::Min);
           so.cap_per_side = blended ? 0.5f : 0.25f;
-          so.leaf_size = blended ? 128 : 64;
+          so.leaf_size = blended ? 96 : 64;
           // Exact at the hit test (|f| < epsilon) and at the normals' samples (f < epsilon +
           // L h, L the field's Lipschitz bound, 1 / relaxation under "auto").
           so.cap_floor = 2.f * (s.epsilon + s.normal_h / std::min(relaxation, 1.f));
