@@ -840,6 +840,7 @@ TEST(Conformance, TrimmedChainsKeepTheirFloats) {
   EXPECT_EQ(compared, static_cast<size_t>(trimmed) * 408);
   EXPECT_GT(trimmed * 4, boxes);
   // Refused: a chain of mins, a tape that is not a chain, a box that is not finite.
+  std::vector<uint32_t> centre_ids;
   TapeBuilder b;
   SceneGen gen{rng, b};
   std::vector<vec3> centre;
@@ -856,6 +857,14 @@ TEST(Conformance, TrimmedChainsKeepTheirFloats) {
   EXPECT_FALSE(trim_chain(smooth, open, work, &out));
   open[2] = {0.f, 0.f, true};
   EXPECT_FALSE(trim_chain(smooth, open, work, &out));
+  // Spheres so far out that the float squares overflow (the chain is NaN at the origin,
+  // inf - inf, where its last sphere alone would be inf): refused.
+  Tape far;
+  far.code = {Instr{Op::Const, 0, 0, 0, 1.f}, dist3_instr(-3e20f, 0.f, 0.f, -1.f), dist3_instr(-2e20f, 0.f, 0.f, -1.f),
+              Instr{Op::SmoothMin, 1, 2, 0, 0.f}, dist3_instr(-1e20f, 0.f, 0.f, -1.f), Instr{Op::SmoothMin, 3, 4, 0, 0.f}};
+  const Interval unit[3] = {{-1.f, 1.f, false}, {-1.f, 1.f, false}, {-1.f, 1.f, false}};
+  ASSERT_EQ(sdfray::sphere_chain(far, &centre_ids).join, SphereChain::kSmooth);
+  EXPECT_FALSE(trim_chain(far, unit, work, &out));
   ASSERT_EQ(out.code.size(), 1u);  // left alone
   EXPECT_EQ(out.code[0].imm, 3.f);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sdfray/eval/batch.hpp"
 
@@ -20,6 +21,8 @@ struct Form {
 // units each rounds by). The forms' own arithmetic is in double, far inside that.
 constexpr double kRound = 0x1p-20;
 constexpr double kTiny = 1e-30;  // (subnormal results)
+// Distances and boxes are at most this far out (a float's square overflows near 1.8e19).
+constexpr double kFar = 1e18;
 
 double spread(const Form& f, const double* e) {
   return std::fabs(f.g[0]) * e[0] + std::fabs(f.g[1]) * e[1] + std::fabs(f.g[2]) * e[2];
@@ -42,7 +45,8 @@ Form distance_form(const Instr& in, const double* c, double ey) {
   const double len = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
   const double r = in.imm;
   const double round = kRound * (len + ey + std::fabs(r)) + kTiny;
-  Form f{len + r, {0.0, 0.0, 0.0}, 0.0, 0.0};
+  // (Far out the float squares overflow where the double forms do not: no form, NaN.)
+  Form f{len + ey + std::fabs(r) < kFar ? len + r : std::numeric_limits<double>::quiet_NaN(), {0.0, 0.0, 0.0}, 0.0, 0.0};
   if (len > 2.0 * ey) {
     const double inv = 1.0 / len;
     for (int a = 0; a < 3; ++a) f.g[a] = x[a] * inv;
@@ -120,15 +124,10 @@ bool trim_chain(const Tape& tape, const Interval box[3], TrimWork& w, Tape* out)
   }
   const auto& code = tape.code;
   const uint32_t m = c.count;
-  // joins[j]: sphere j's join to the running value (j >= 1).
-  w.joins.assign(m, 0);
+  // The blend's constant (every join's; sphere_chain checked that they are equal).
   uint32_t kconst = 0;
-  {
-    uint32_t j = 1;
-    for (uint32_t i = 0; i < code.size() && j < m; ++i)
-      if (code[i].op == Op::SmoothMin) w.joins[j++] = i, kconst = code[i].c;
-    if (j != m) return false;
-  }
+  for (uint32_t i = 0; i < code.size(); ++i)
+    if (code[i].op == Op::SmoothMin) kconst = code[i].c;
   const double k = c.k;
   // The forms, forward: the running value's and each sphere's distance's, and for each join
   // the range of t = (the running value before it) - (its sphere's distance).
@@ -136,6 +135,7 @@ bool trim_chain(const Tape& tape, const Interval box[3], TrimWork& w, Tape* out)
   w.t_hi.assign(m, 0.0);
   const double ey = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
   Form run = distance_form(code[w.dist3[0]], ctr, ey);
+  if (!std::isfinite(run.k0)) return false;
   double run_sp = spread(run, e);
   for (uint32_t j = 1; j < m; ++j) {
     const Form d = distance_form(code[w.dist3[j]], ctr, ey);

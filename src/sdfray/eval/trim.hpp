@@ -29,14 +29,14 @@ namespace sdfray {
 
 // trim_chain's workspace (kept between calls, so that it does not allocate once grown).
 struct TrimWork {
-  std::vector<uint32_t> dist3, joins;
+  std::vector<uint32_t> dist3;
   std::vector<uint8_t> keep;
   std::vector<double> t_lo, t_hi;
 };
 
 // `tape`: a chain of smooth unions of spheres (SphereChain, eval/batch.hpp), perhaps ending in a
 // cap; `box`: x, y and z intervals. When spheres can go, the shorter chain goes into *out and
-// the result is true; otherwise false, and *out is left alone.
+// the result is true; otherwise false, and *out is left alone. `out` must not be `&tape`.
 bool trim_chain(const Tape& tape, const Interval box[3], TrimWork& work, Tape* out);
 
 }  // namespace sdfray
