@@ -830,7 +830,7 @@ TEST(Conformance, TrimmedChainsKeepTheirFloats) {
     std::fprintf(stderr, "k %g, steps %g: %zu spheres in the cells, %zu trimmed\n", k, step, cell_spheres - before,
                  trimmed_spheres - after);
     if (k == 0.026f && step == 0.03f) {
-      // Measured: 7,954 spheres in the cells, 5,109 trimmed (a chain whose neighbours all
+      // Measured: 7,523 spheres in the cells, 4,750 trimmed (a chain whose neighbours all
       // blend keeps more; 0.05 blends reach past every step).
       EXPECT_LT((trimmed_spheres - after) * 4, (cell_spheres - before) * 3);
     }

@@ -569,7 +569,7 @@ TEST(Prune, TrimmedChainCellsComputeTheCappedField) {
   }
   std::fprintf(stderr, "near the surface: %zu instructions trimmed, %zu not; cells %zu and %zu\n", work,
                work_untrimmed, field.stats().cells, untrimmed.stats().cells);
-  // Measured: 26,119 instructions against 29,452 in 3,161 cells against 10,705 (the trimmed
+  // Measured: 25,941 instructions against 29,452 in 3,169 cells against 10,705 (the trimmed
   // tapes reach the leaves' size sooner).
   EXPECT_LT(work, work_untrimmed);
   EXPECT_LT(field.stats().cells * 2, untrimmed.stats().cells);

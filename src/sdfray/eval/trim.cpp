@@ -23,6 +23,8 @@ constexpr double kRound = 0x1p-20;
 constexpr double kTiny = 1e-30;  // (subnormal results)
 // Distances and boxes are at most this far out (a float's square overflows near 1.8e19).
 constexpr double kFar = 1e18;
+// TrimWork::forms: a sphere's form in eight rows (value, gradient, error's ends, spread, radius).
+constexpr size_t kFormRows = 8;
 
 double spread(const Form& f, const double* e) {
   return std::fabs(f.g[0]) * e[0] + std::fabs(f.g[1]) * e[1] + std::fabs(f.g[2]) * e[2];
@@ -36,44 +38,18 @@ double phi(double t, double k) {
   return std::min(t, 0.0) - 0.25 * k * h * h;
 }
 
-// The form of the float distance |p + o| + r over the box (centre c, half sides e, half
-// diagonal ey). With x = c + o and y = p - c: |x| + u . y <= |x + y| <= |x| + u . y + |y|^2 /
-// (2 |x|), u = x / |x| (convexity, and sqrt(s^2 + v) <= s + v / (2 s)); near the centre,
-// |x| -+ |y| instead.
-Form distance_form(const Instr& in, const double* c, double ey) {
-  const double x[3] = {c[0] + offset_of(in, 0), c[1] + offset_of(in, 1), c[2] + offset_of(in, 2)};
-  const double len = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-  const double r = in.imm;
-  const double round = kRound * (len + ey + std::fabs(r)) + kTiny;
-  // (Far out the float squares overflow where the double forms do not: no form, NaN.)
-  Form f{len + ey + std::fabs(r) < kFar ? len + r : std::numeric_limits<double>::quiet_NaN(), {0.0, 0.0, 0.0}, 0.0, 0.0};
-  if (len > 2.0 * ey) {
-    const double inv = 1.0 / len;
-    for (int a = 0; a < 3; ++a) f.g[a] = x[a] * inv;
-    f.lo = -round;
-    f.hi = 0.5 * ey * ey * inv + round;
-  } else {
-    f.lo = std::max(0.0, len - ey) - len - round;
-    f.hi = ey + round;
-  }
-  return f;
-}
-
 Form difference(const Form& a, const Form& b) {
   return Form{a.k0 - b.k0, {a.g[0] - b.g[0], a.g[1] - b.g[1], a.g[2] - b.g[2]}, a.lo - b.hi, a.hi - b.lo};
 }
 
 // The form of the float smooth_min(a, d, k) over the box, from the forms of its arguments
 // (spreads sa and sd), t = a - d (spread st) and t's range [tl, th], where |t| < k somewhere
-// (elsewhere the formula gives the smaller side exactly); its spread into *sp. The narrowest of
+// (elsewhere the formula gives the smaller side exactly), widened by the formula's rounding
+// `round`; its spread into *sp. The narrowest of
 // three: d + phi(t), a + phi(t) - t, and (where |t| < k throughout) the blend's quadratic
 // (a + d) / 2 - k / 4 - t^2 / (4 k) taken about t's centre value.
 Form smooth_form(const Form& a, double sa, const Form& d, double sd, const Form& t, double st, double tl,
-                 double th, double k, const double* e, double* sp) {
-  const double round =
-      kRound * (std::max(std::fabs(a.k0 - sa + a.lo), std::fabs(a.k0 + sa + a.hi)) +
-                std::max(std::fabs(d.k0 - sd + d.lo), std::fabs(d.k0 + sd + d.hi)) + k) +
-      kTiny;
+                 double th, double k, const double* e, double round, double* sp) {
   const double pl = phi(tl, k), ph = phi(th, k);
   const double width_d = (d.hi + ph) - (d.lo + pl), width_a = (a.hi + pl - tl) - (a.lo + ph - th);
   Form best;
@@ -134,21 +110,62 @@ bool trim_chain(const Tape& tape, const Interval box[3], TrimWork& w, Tape* out)
   w.t_lo.assign(m, 0.0);
   w.t_hi.assign(m, 0.0);
   const double ey = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-  Form run = distance_form(code[w.dist3[0]], ctr, ey);
-  if (!std::isfinite(run.k0)) return false;
-  double run_sp = spread(run, e);
+  // The spheres' forms first, in arrays (a loop the compiler vectorises), then the running
+  // value's, one join after another.
+  //
+  // The form of the float distance |p + o| + r over the box (centre c, half sides e, half
+  // diagonal ey). With x = c + o and y = p - c: |x| + u . y <= |x + y| <= |x| + u . y + |y|^2 /
+  // (2 |x|), u = x / |x| (convexity, and sqrt(s^2 + v) <= s + v / (2 s)); near the centre,
+  // |x| -+ |y| instead.
+  w.forms.resize(size_t(m) * kFormRows);
+  double* const F = w.forms.data();
+  double *dk = F, *g0 = F + m, *g1 = F + 2 * m, *g2 = F + 3 * m, *dlo = F + 4 * m, *dhi = F + 5 * m,
+         *dsp = F + 6 * m, *rad = F + 7 * m;
+  for (uint32_t j = 0; j < m; ++j) {
+    const Instr& in = code[w.dist3[j]];
+    g0[j] = ctr[0] + offset_of(in, 0), g1[j] = ctr[1] + offset_of(in, 1), g2[j] = ctr[2] + offset_of(in, 2);
+    rad[j] = in.imm;
+  }
+  bool far = false;
+  for (uint32_t j = 0; j < m; ++j) {
+    const double x0 = g0[j], x1 = g1[j], x2 = g2[j], r = rad[j];
+    const double len = std::sqrt(x0 * x0 + x1 * x1 + x2 * x2);
+    const double round = kRound * (len + ey + std::fabs(r)) + kTiny;
+    const bool big = len > 2.0 * ey;
+    const double inv = 1.0 / len;
+    far = far || !(len + ey + std::fabs(r) < kFar);
+    dk[j] = len + r;
+    g0[j] = big ? x0 * inv : 0.0;
+    g1[j] = big ? x1 * inv : 0.0;
+    g2[j] = big ? x2 * inv : 0.0;
+    dlo[j] = big ? -round : std::max(0.0, len - ey) - len - round;
+    dhi[j] = big ? 0.5 * ey * ey * inv + round : ey + round;
+    dsp[j] = std::fabs(g0[j]) * e[0] + std::fabs(g1[j]) * e[1] + std::fabs(g2[j]) * e[2];
+  }
+  if (far) return false;
+  auto form_of = [&](uint32_t j) { return Form{dk[j], {g0[j], g1[j], g2[j]}, dlo[j], dhi[j]}; };
+  Form run = form_of(0);
+  double run_sp = dsp[0];
+  // The running value's range: its form's, met with interval arithmetic's (smooth_min grows
+  // with each argument, so it lies between its values at the ranges' corners).
+  double run_lo = dk[0] - dsp[0] + dlo[0], run_hi = dk[0] + dsp[0] + dhi[0];
   for (uint32_t j = 1; j < m; ++j) {
-    const Form d = distance_form(code[w.dist3[j]], ctr, ey);
-    if (!std::isfinite(d.k0)) return false;
-    const double d_sp = spread(d, e);
+    const Form d = form_of(j);
+    const double d_lo = dk[j] - dsp[j] + dlo[j], d_hi = dk[j] + dsp[j] + dhi[j];
     const Form t = difference(run, d);
     const double t_sp = spread(t, e);
-    const double tl = t.k0 - t_sp + t.lo, th = t.k0 + t_sp + t.hi;
+    const double tl = std::max(t.k0 - t_sp + t.lo, run_lo - d_hi), th = std::min(t.k0 + t_sp + t.hi, run_hi - d_lo);
     w.t_lo[j] = tl, w.t_hi[j] = th;
     if (tl >= k) {
-      run = d, run_sp = d_sp;  // the blend is off: the formula gives d exactly
+      run = d, run_sp = dsp[j];  // the blend is off: the formula gives d exactly
+      run_lo = d_lo, run_hi = d_hi;
     } else if (th > -k) {
-      run = smooth_form(run, run_sp, d, d_sp, t, t_sp, tl, th, k, e, &run_sp);
+      const double round = kRound * (std::max(std::fabs(run_lo), std::fabs(run_hi)) +
+                                     std::max(std::fabs(d_lo), std::fabs(d_hi)) + k) + kTiny;
+      const double corner_lo = d_lo + phi(run_lo - d_lo, k) - round, corner_hi = d_hi + phi(run_hi - d_hi, k) + round;
+      run = smooth_form(run, run_sp, d, dsp[j], t, t_sp, tl, th, k, e, round, &run_sp);
+      run_lo = std::max(corner_lo, run.k0 - run_sp + run.lo);
+      run_hi = std::min(corner_hi, run.k0 + run_sp + run.hi);
     }  // (else run exactly)
   }
   // What can go, exactly: everything before the last join whose sphere lies below the running

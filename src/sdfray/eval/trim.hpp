@@ -31,7 +31,7 @@ namespace sdfray {
 struct TrimWork {
   std::vector<uint32_t> dist3;
   std::vector<uint8_t> keep;
-  std::vector<double> t_lo, t_hi;
+  std::vector<double> t_lo, t_hi, forms;
 };
 
 // `tape`: a chain of smooth unions of spheres (SphereChain, eval/batch.hpp), perhaps ending in a
