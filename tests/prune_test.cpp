@@ -252,6 +252,17 @@ TEST(Prune, BatchProbeIsTheSingleProbe) {
 // cell's cap, so at every point it is at most the whole tape's f, and exactly f (bit for bit,
 // with its material) wherever f is below the least cap; built on any number of threads, the
 // same index. The caps drop what can only matter far from the surface: shorter tapes.
+// The index built on three threads (the subtrees in parallel, merged in order) is `field`,
+// built with `options` on one: cell for cell and tape for tape.
+void expect_same_index_on_three_threads(const Tape& tape, const Bounds& region, SpatialOptions options,
+                                        const SpatialField& field) {
+  options.threads = 3;
+  SpatialField parallel(tape, region, 3, options);
+  ASSERT_EQ(parallel.tape_count(), field.tape_count());
+  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
+  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+}
+
 TEST(Prune, CappedCellTapesAreExactNearTheSurfaceAndBelowElsewhere) {
   const Tape tape = spheres_tape();
   const Bounds region = spheres_region();
@@ -285,12 +296,7 @@ TEST(Prune, CappedCellTapesAreExactNearTheSurfaceAndBelowElsewhere) {
   EXPECT_GT(lowered, 2000u);  // the caps are at work
   // Shorter tapes than the exact cells' (measured: 44 against 71 instructions a leaf).
   EXPECT_LT(field.stats().mean_leaf_size * 4, exact.stats().mean_leaf_size * 3);
-  SpatialOptions three = capped;
-  three.threads = 3;
-  SpatialField parallel(tape, region, 3, three);
-  ASSERT_EQ(parallel.tape_count(), field.tape_count());
-  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
-  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+  expect_same_index_on_three_threads(tape, region, capped, field);
 }
 
 TEST(Prune, DecidedSignsAreRight) {
@@ -575,12 +581,7 @@ TEST(Prune, TrimmedChainCellsComputeTheCappedField) {
   EXPECT_LT(field.stats().cells * 2, untrimmed.stats().cells);
   EXPECT_GT(capped, 1000u);
   EXPECT_GT(near, 100u);
-  SpatialOptions three = o;
-  three.threads = 3;
-  SpatialField parallel(tape, region, 3, three);
-  ASSERT_EQ(parallel.tape_count(), field.tape_count());
-  EXPECT_EQ(parallel.stats().cells, field.stats().cells);
-  for (size_t t = 0; t < field.tape_count(); ++t) ASSERT_EQ(parallel.tape(t).to_text(), field.tape(t).to_text()) << t;
+  expect_same_index_on_three_threads(tape, region, o, field);
 }
 
 // A field of smooth unions (blended_walk_scene): cells capped at half their side, their tapes
