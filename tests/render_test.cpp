@@ -13,6 +13,7 @@
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
 #include "sdfray/eval/jit.hpp"
+#include "sdfray/io/image.hpp"
 #include "sdfray/render/render.hpp"
 #include "test_util.hpp"
 
@@ -393,6 +394,56 @@ TEST(RenderCli, WritesAPngWithItsGamma) {
 // a field too steep for relaxation "auto" (its steps would reach nothing), a camera that looks
 // nowhere, a folder given as a file, and a folder in the way of a layer's picture (which would
 // have left the image written and the layers not).
+// Output files written all or none (OutputFiles, which render uses for an image and its
+// layers): a failure, before or at the commit, leaves the files that were there as they
+// were and no temporary files; a commit puts every file in place.
+TEST(RenderCli, OutputFilesAreWrittenAllOrNone) {
+  auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  auto text_of = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  auto no_temporaries = [&] {
+    for (const auto& entry : std::filesystem::directory_iterator(dir))
+      EXPECT_EQ(entry.path().filename().string().find(".tmp-"), std::string::npos) << entry.path();
+  };
+  const std::string a = (dir / "a.png").string(), c = (dir / "c.png").string(), d = (dir / "d.png").string();
+  std::ofstream(a) << "old a";
+  {
+    // The second file cannot be written (its folder is missing): the first stays as it was.
+    OutputFiles files;
+    EXPECT_FALSE(files.add(a, "new a", 5));
+    const auto err = files.add((dir / "missing" / "b.png").string(), "b", 1);
+    ASSERT_TRUE(err);
+    EXPECT_NE(err->find("No such file or directory"), std::string::npos) << *err;
+  }
+  EXPECT_EQ(text_of(a), "old a");
+  no_temporaries();
+  {
+    // A folder where a file would go: refused at the commit, before any file is renamed.
+    std::filesystem::create_directories(d);
+    OutputFiles files;
+    EXPECT_FALSE(files.add(a, "new a", 5));
+    EXPECT_FALSE(files.add(d, "d", 1));
+    const auto err = files.commit();
+    ASSERT_TRUE(err);
+    EXPECT_EQ(*err, "cannot write \"" + d + "\": Is a directory");
+  }
+  EXPECT_EQ(text_of(a), "old a");
+  no_temporaries();
+  {
+    OutputFiles files;
+    EXPECT_FALSE(files.add(a, "new a", 5));
+    EXPECT_FALSE(files.add(c, "c", 1));
+    EXPECT_FALSE(files.commit());
+  }
+  EXPECT_EQ(text_of(a), "new a");
+  EXPECT_EQ(text_of(c), "c");
+  no_temporaries();
+}
+
 TEST(RenderCli, UnrenderableInputsAreErrors) {
   auto dir = std::filesystem::temp_directory_path() / "sdfray_render_cli" / ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::filesystem::remove_all(dir);

@@ -252,7 +252,10 @@ int run_render(const RenderCliOptions& o) {
   if (exr) {
     if (auto err = write_exr(o.output, res.aov)) return cant_write(*err);
   } else {
-    if (auto err = write_image(o.output, res.image, scene.render.gamma)) return cant_write(*err);
+    // All or nothing: the image and its layers are renamed into place once every one is
+    // written, so a failure leaves the files that were there as they were.
+    OutputFiles files;
+    if (auto err = files.add_image(o.output, res.image, scene.render.gamma)) return cant_write(*err);
     AovLegend legend;
     legend.epsilon = scene.render.epsilon;
     legend.max_steps = scene.render.max_steps;
@@ -261,15 +264,10 @@ int run_render(const RenderCliOptions& o) {
       Aov a = static_cast<Aov>(i);
       if (!res.aov.has(a)) continue;
       std::string path = aov_picture_path(o.output, a);
-      if (auto err = write_image(path, aov_picture(res.aov, a, legend), 2.2f)) {
-        // All or nothing: the image and the layers written before go too.
-        std::error_code ec;
-        std::filesystem::remove(o.output, ec);
-        for (const std::string& w : written) std::filesystem::remove(w, ec);
-        return cant_write(*err);
-      }
+      if (auto err = files.add_image(path, aov_picture(res.aov, a, legend), 2.2f)) return cant_write(*err);
       written.push_back(path);
     }
+    if (auto err = files.commit()) return cant_write(*err);
   }
   const RenderStats& st = res.stats;
   const double prim = static_cast<double>(std::max<uint64_t>(st.primary_rays, 1));

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cctype>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <mutex>
@@ -104,20 +105,43 @@ void free_large(void* p, size_t bytes) noexcept {
 }
 
 std::optional<std::string> write_file_atomically(const std::string& path, const void* data, size_t size) {
+  OutputFiles files;
+  if (auto err = files.add(path, data, size)) return err;
+  return files.commit();
+}
+
+OutputFiles::~OutputFiles() {
+  for (const Staged& f : staged_) std::remove(f.temporary.c_str());
+}
+
+std::optional<std::string> OutputFiles::add(const std::string& path, const void* data, size_t size) {
   std::string tmp = fmt::format("{}.tmp-{}", path, static_cast<long>(getpid()));
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) return fmt::format("cannot write \"{}\": {}", path, std::strerror(errno));
   bool ok = std::fwrite(data, 1, size, f) == size;
   ok = (std::fclose(f) == 0) && ok;
   if (!ok) {
-    std::remove(tmp.c_str());
-    return fmt::format("cannot write \"{}\": {}", path, std::strerror(errno));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::string err = std::strerror(errno);
+    const std::string err = std::strerror(errno);
     std::remove(tmp.c_str());
     return fmt::format("cannot write \"{}\": {}", path, err);
   }
+  staged_.push_back(Staged{std::move(tmp), path});
+  return std::nullopt;
+}
+
+std::optional<std::string> OutputFiles::commit() {
+  std::error_code ec;
+  for (const Staged& f : staged_)
+    if (std::filesystem::is_directory(f.path, ec))
+      return fmt::format("cannot write \"{}\": {}", f.path, std::strerror(EISDIR));
+  for (size_t i = 0; i < staged_.size(); ++i) {
+    if (std::rename(staged_[i].temporary.c_str(), staged_[i].path.c_str()) != 0) {
+      const std::string err = std::strerror(errno);
+      staged_.erase(staged_.begin(), staged_.begin() + static_cast<std::ptrdiff_t>(i));  // (renamed: not removed)
+      return fmt::format("cannot write \"{}\": {}", staged_.front().path, err);
+    }
+  }
+  staged_.clear();
   return std::nullopt;
 }
 
@@ -142,19 +166,37 @@ std::vector<uint8_t> encode_png(const Image8& img, float gamma) {
   return out;
 }
 
-std::optional<std::string> write_image(const std::string& path, const Image8& img, float gamma) {
+namespace {
+
+// `img` in the format `path` names (.png or .ppm), into *bytes; or an error message.
+std::optional<std::string> encode_image(const std::string& path, const Image8& img, float gamma,
+                                        std::vector<uint8_t>* bytes) {
   if (ends_with(path, ".ppm")) {
-    std::string header = fmt::format("P6\n{} {}\n255\n", img.width, img.height);
-    std::vector<uint8_t> bytes(header.begin(), header.end());
-    bytes.insert(bytes.end(), img.rgb.begin(), img.rgb.end());
-    return write_file_atomically(path, bytes.data(), bytes.size());
+    const std::string header = fmt::format("P6\n{} {}\n255\n", img.width, img.height);
+    bytes->assign(header.begin(), header.end());
+    bytes->insert(bytes->end(), img.rgb.begin(), img.rgb.end());
+    return std::nullopt;
   }
   if (ends_with(path, ".png")) {
-    std::vector<uint8_t> png = encode_png(img, gamma);
-    if (png.empty()) return std::string("the PNG encoder failed");
-    return write_file_atomically(path, png.data(), png.size());
+    *bytes = encode_png(img, gamma);
+    if (bytes->empty()) return std::string("the PNG encoder failed");
+    return std::nullopt;
   }
   return fmt::format("cannot tell the format of \"{}\": use .png or .ppm", path);
+}
+
+}  // namespace
+
+std::optional<std::string> write_image(const std::string& path, const Image8& img, float gamma) {
+  std::vector<uint8_t> bytes;
+  if (auto err = encode_image(path, img, gamma, &bytes)) return err;
+  return write_file_atomically(path, bytes.data(), bytes.size());
+}
+
+std::optional<std::string> OutputFiles::add_image(const std::string& path, const Image8& img, float gamma) {
+  std::vector<uint8_t> bytes;
+  if (auto err = encode_image(path, img, gamma, &bytes)) return err;
+  return add(path, bytes.data(), bytes.size());
 }
 
 namespace {

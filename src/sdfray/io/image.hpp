@@ -79,4 +79,26 @@ std::optional<Image8> read_ppm(const std::string& path, std::string* error);
 // Writes bytes to a temporary file next to `path` and renames it into place.
 std::optional<std::string> write_file_atomically(const std::string& path, const void* data, size_t size);
 
+// Files written all or none: each goes to a temporary file beside its path, and commit()
+// renames them all into place once every one is written (a path where a folder stands is an
+// error before any is renamed). Temporary files not committed are removed, so a failure
+// leaves the files that were there as they were.
+class OutputFiles {
+ public:
+  OutputFiles() = default;
+  OutputFiles(const OutputFiles&) = delete;
+  OutputFiles& operator=(const OutputFiles&) = delete;
+  ~OutputFiles();
+  std::optional<std::string> add(const std::string& path, const void* data, size_t size);
+  // `img` encoded as write_image encodes it.
+  std::optional<std::string> add_image(const std::string& path, const Image8& img, float gamma);
+  std::optional<std::string> commit();
+
+ private:
+  struct Staged {
+    std::string temporary, path;
+  };
+  std::vector<Staged> staged_;
+};
+
 }  // namespace sdfray
