@@ -531,6 +531,10 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   EXPECT_NE(bad_value.out.find("`max_steps` must be in [1, 1000000], got -3"), std::string::npos) << bad_value.out;
   auto huge = test::run(cli() + " render " + scene + " --width 100000 -o " + (dir / "h.png").string());
   EXPECT_EQ(huge.status, 65) << huge.out;
+  EXPECT_EQ(huge.out, "--width: error: `width` must be in [1, 16384], got 100000\n");
+  auto no_samples = test::run(cli() + " render " + scene + " --samples 0 -o " + (dir / "h.png").string());
+  EXPECT_EQ(no_samples.status, 65) << no_samples.out;
+  EXPECT_EQ(no_samples.out.find("--samples: error: `samples` must be in "), 0u) << no_samples.out;
   auto bad_flag = test::run(cli() + " render " + scene + " --frobnicate");
   EXPECT_EQ(bad_flag.status, 64) << bad_flag.out;
   auto both_jit = test::run(cli() + " render " + scene + " --jit --no-jit -o " + (dir / "j.png").string());

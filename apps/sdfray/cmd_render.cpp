@@ -116,13 +116,24 @@ int run_render(const RenderCliOptions& o) {
   if (o.width) overrides.emplace_back("width", std::to_string(*o.width));
   if (o.height) overrides.emplace_back("height", std::to_string(*o.height));
   if (o.samples) overrides.emplace_back("samples", std::to_string(*o.samples));
+  const size_t options = overrides.size();  // (these came from --width, --height, --samples)
   for (const std::string& kv : o.sets) {
     size_t eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) return report_usage(fmt::format("--set takes key=value, got `{}`", kv));
     overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
   }
-  for (const auto& [k, v] : overrides)
-    if (auto err = apply_setting(scene, k, v)) return report(*err);
+  for (size_t i = 0; i < overrides.size(); ++i) {
+    const auto& [k, v] = overrides[i];
+    if (auto err = apply_setting(scene, k, v)) {
+      if (i < options) {
+        // Named by the option the user gave, not by the setting it stands for.
+        err->file = "--" + k;
+        err->line = err->col = 0;
+        err->source_line.clear();
+      }
+      return report(*err);
+    }
+  }
   if (auto d = camera_diagnostic(scene)) return report(*d);
   MarchingField field;
   try {
