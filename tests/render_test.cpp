@@ -537,6 +537,11 @@ TEST(RenderCli, ErrorsHaveTheirExitCodes) {
   EXPECT_EQ(no_samples.out.find("--samples: error: `samples` must be in "), 0u) << no_samples.out;
   auto bad_flag = test::run(cli() + " render " + scene + " --frobnicate");
   EXPECT_EQ(bad_flag.status, 64) << bad_flag.out;
+  EXPECT_EQ(bad_flag.out.find("sdfray: error: The following argument was not expected: --frobnicate\n"), 0u)
+      << bad_flag.out;
+  auto not_a_number = test::run(cli() + " render " + scene + " --width abc");
+  EXPECT_EQ(not_a_number.status, 64) << not_a_number.out;
+  EXPECT_EQ(not_a_number.out.find("sdfray: error: Could not convert: --width = abc\n"), 0u) << not_a_number.out;
   auto both_jit = test::run(cli() + " render " + scene + " --jit --no-jit -o " + (dir / "j.png").string());
   EXPECT_EQ(both_jit.status, 64) << both_jit.out;
   EXPECT_NE(both_jit.out.find("--jit and --no-jit contradict each other"), std::string::npos) << both_jit.out;
@@ -578,7 +583,7 @@ TEST(RenderCli, FramesRepeatTheRender) {
   EXPECT_NE(stats.out.find("frames    2: the first "), std::string::npos) << stats.out;
   auto zero = test::run(base + "--frames 0 -o " + (dir / "f0.ppm").string());
   EXPECT_EQ(zero.status, 64) << zero.out;
-  EXPECT_NE(zero.out.find("--frames: Value 0 not in range 1 to 1000"), std::string::npos) << zero.out;
+  EXPECT_NE(zero.out.find("sdfray: error: --frames: Value 0 not in range 1 to 1000"), std::string::npos) << zero.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "f0.ppm"));
 }
 

@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    // As every other message without a file: `sdfray: error: ...` (docs/cli.md).
+    std::fputs(fmt::format("sdfray: error: {}\nRun with --help for more information.\n", e.what()).c_str(), stderr);
     return sdfray::kExitUsage;
   }
   if (show_version) {
