@@ -295,6 +295,13 @@ const ErrorCase kErrorCases[] = {
      "    1 | scene = circle(1).translate([1, 2, 3]);\n"
      "      |                             ^\n",
      65},
+    {"epsilon_nan",
+     "render { epsilon: 0/0 }\n"
+     "scene = sphere(1);\n",
+     "bad.sdfr:1:20: error: `epsilon` must be finite, got nan\n"
+     "    1 | render { epsilon: 0/0 }\n"
+     "      |                    ^\n",
+     65},
     {"width_zero",
      "render { width: 0 }\n"
      "scene = sphere(1);\n",

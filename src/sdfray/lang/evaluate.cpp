@@ -97,7 +97,10 @@ float Evaluator::want_number(const Value& v, const Loc& at, const std::string& w
   if (!v.is_num()) fail(at, fmt::format("{} must be a number, got {}", what, type_phrase(v)));
   if (v.nums[0].symbolic())
     fail(at, fmt::format("{} must be a constant; it cannot depend on the point of a `=>` function", what));
-  if (!std::isfinite(v.nums[0].v)) fail(at, fmt::format("{} must be finite, got {}", what, v.nums[0].v));
+  // (A NaN is shown as `nan` whatever its sign bit, which fmt would print as `-nan`.)
+  if (!std::isfinite(v.nums[0].v))
+    fail(at, fmt::format("{} must be finite, got {}", what, std::isnan(v.nums[0].v) ? std::string("nan")
+                                                                                      : fmt::format("{}", v.nums[0].v)));
   return v.nums[0].v;
 }
 
