@@ -597,6 +597,40 @@ TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
   expect_same_picture(pruned, whole, s.render.epsilon);
 }
 
+// The packet marcher's bookkeeping in 512-bit registers (where the build has AVX-512) and in
+// its plain loops (RenderOptions::portable_marching): the same image, the same layers of
+// every ray's end (steps, reasons, depths, the field's last values) and the same counts, on
+// a blended field with cones and shadows, on the same field marched from the eye (the steps
+// layer turns the cones off), and on a tight budget of steps, where rays run out.
+TEST(Prune, VectorBookkeepingIsThePlainLoops) {
+  auto same = [](const Scene& s, unsigned aovs, const char* what) -> RenderStats {
+    RenderOptions o;
+    o.prune = RenderOptions::Prune::On;
+    o.aovs = aovs;
+    const RenderResult vec = render(s, o);
+    o.portable_marching = true;
+    const RenderResult plain = render(s, o);
+    EXPECT_TRUE(vec.stats.pruned) << what;
+    EXPECT_EQ(vec.image.rgb, plain.image.rgb) << what;
+    EXPECT_EQ(vec.aov.reason, plain.aov.reason) << what;
+    EXPECT_EQ(vec.aov.depth, plain.aov.depth) << what;
+    EXPECT_EQ(vec.aov.steps, plain.aov.steps) << what;
+    EXPECT_EQ(vec.stats.primary_steps, plain.stats.primary_steps) << what;
+    EXPECT_EQ(vec.stats.shadow_steps, plain.stats.shadow_steps) << what;
+    for (int r = 0; r < 3; ++r) EXPECT_EQ(vec.stats.reasons[r], plain.stats.reasons[r]) << what << " reason " << r;
+    return vec.stats;
+  };
+  const Scene blended = test::must_load(blended_walk_scene());
+  const RenderStats cones = same(blended, aov_bit(Aov::Reason) | aov_bit(Aov::Depth), "cones");
+  EXPECT_GT(cones.cone_rays, 0u);
+  EXPECT_GT(cones.shadow_rays, 500u);
+  same(blended, aov_bit(Aov::Steps) | aov_bit(Aov::Reason), "from the eye");
+  Scene tight = test::must_load(sphere_scene(300, 96, 54));
+  tight.render.max_steps = 24;
+  const RenderStats spent = same(tight, aov_bit(Aov::Steps) | aov_bit(Aov::Reason), "tight");
+  EXPECT_GT(spent.reasons[static_cast<int>(Termination::MaxSteps)], 50u);
+}
+
 // A capped cell's steps are shorter than the field's, so they do not spend a ray's budget of
 // evaluations (nor do crossings of empty cells): on a tight budget the pruned render runs out
 // of steps less often than the unpruned one.

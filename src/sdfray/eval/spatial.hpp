@@ -166,6 +166,7 @@ class SpatialField {
   // The cap a tape ends in (SpatialOptions::cap_per_side), or infinity: a value equal to it
   // is a lower bound, not the field.
   float tape_cap(uint32_t id) const { return caps_[id]; }
+  const float* tape_caps() const { return caps_.data(); }  // tape_cap(id) is tape_caps()[id]
   size_t tape_count() const { return tapes_.size(); }
   const SpatialStats& stats() const { return stats_; }
 

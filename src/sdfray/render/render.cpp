@@ -14,6 +14,10 @@
 #include <thread>
 #include <type_traits>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "sdfray/check/lipschitz.hpp"
 #include "sdfray/eval/gradient.hpp"
 #include "sdfray/eval/jit.hpp"
@@ -157,6 +161,7 @@ class PacketField {
   const SpatialField* spatial() const { return spatial_; }
   uint64_t tape_instructions = 0;  // instructions run, summed over lane groups (for --stats)
   uint64_t groups = 0, lanes = 0;
+  bool portable_marching = false;  // RenderOptions::portable_marching
 
  private:
   static constexpr int L = BatchEvaluator::kLanes;
@@ -523,7 +528,8 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   alignas(64) float x[L], y[L], z[L], exit[L];
   alignas(64) uint32_t cell[L];
   alignas(64) uint8_t done[L], todo[L + 8] = {};
-  int id[L], evals[L], counted[L];  // evaluations, and those against max_steps
+  alignas(64) int id[L], evals[L], counted[L];  // evaluations, and those against max_steps
+  alignas(64) float lastf[L];                     // the field at the last point evaluated
   const float omega0 = s.march == MarchMethod::Overrelaxed ? s.omega : 1.f;
   // Only the rays that start before their max distance take slots (the others end there,
   // unevaluated: on molecule.json three packets in four hold no other).
@@ -557,15 +563,25 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   // Each ray has max_steps evaluations; crossings are not counted (a ray crosses at most a few
   // thousand cells, the bound on the rounds).
   alignas(64) float px[L], py[L], pz[L], f[L];
-  int eval_slot[L];
-  uint32_t eval_id[L];
-  auto end = [&](int k, Termination why) {
+  alignas(64) int eval_slot[L];
+  alignas(64) uint32_t eval_id[L];
+  // A ray's result is written when it ends: at t, for the reason, with its evaluations and
+  // the last value (infinity: never evaluated).
+  auto finish = [&](int k, float at, Termination why) {
     MarchResult& r = out[id[k]];
-    r.t = tm[k];
+    r.t = at;
     r.reason = why;
-    if (evals[k] == 0) r.f = std::numeric_limits<float>::infinity();  // never evaluated
+    r.steps = evals[k];
+    r.f = evals[k] == 0 ? std::numeric_limits<float>::infinity() : lastf[k];
     done[k] = 1;
   };
+  auto end = [&](int k, Termination why) { finish(k, tm[k], why); };
+#if defined(__AVX512F__)
+  // Plain steps (no over-relaxation): the rounds' bookkeeping lane by lane in 512-bit
+  // registers, the lanes to evaluate gathered by compress, their results applied by masks
+  // (the same arithmetic as the loops below, so the same floats and the same ends).
+  const bool vector_rounds = omega0 == 1.f && !be.portable_marching;
+#endif
   int alive = count;
   const int rounds = s.max_steps + 4096;
   for (int round = 0; round < rounds && alive > 0; ++round) {
@@ -589,56 +605,134 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       omega[k] = cross ? omega0 : omega[k];
       todo[k] = static_cast<uint8_t>(done[k] ^ 1u) & static_cast<uint8_t>(!cross | (tn >= tm[k]));
     }
-    for (unsigned k = static_cast<unsigned>(count); k < ((static_cast<unsigned>(count) + 7u) & ~7u); ++k) todo[k] = 0;
     int ne = 0;
-    for (int k0 = 0; k0 < count; k0 += 8) {
-      uint64_t w;
-      std::memcpy(&w, todo + k0, 8);
-      while (w) {
-        const int k = k0 + (std::countr_zero(w) >> 3);
-        w &= w - 1;  // each byte is 0 or 1: this clears the lowest one
-        float ek = exit[k];
-        uint32_t tk = 0;
-        if (ek == SpatialField::kNotServed) {
-          const vec3 p{x[k], y[k], z[k]}, dir{dx[k], dy[k], dz[k]}, inv{vx[k], vy[k], vz[k]};
-          if (cull) {
-            const float enter = box_entry(*cull, p, dir);
-            if (enter == std::numeric_limits<float>::infinity()) {
-              // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
-              // evaluated out here, where no cell serves the point).
-              end(k, Termination::MaxDistance);
-              continue;
-            }
-            if (enter >= 0.f) ek = enter + box_nudge;  // crossed like an empty cell
-            else ek = sp->probe(p, dir, inv, &tk);
-          } else {
-            ek = sp->probe(p, dir, inv, &tk);
+    // Lane k to do one by one: evaluated in its cell (its point and tape appended to the
+    // lanes to evaluate), or crossed or ended by the shape's box, or ended past its max
+    // distance.
+    auto serve = [&](int k) {
+      float ek = exit[k];
+      uint32_t tk = 0;
+      if (ek == SpatialField::kNotServed) {
+        const vec3 p{x[k], y[k], z[k]}, dir{dx[k], dy[k], dz[k]}, inv{vx[k], vy[k], vz[k]};
+        if (cull) {
+          const float enter = box_entry(*cull, p, dir);
+          if (enter == std::numeric_limits<float>::infinity()) {
+            // Out of the shape's box and leaving it: nothing ahead (the whole tape would be
+            // evaluated out here, where no cell serves the point).
+            end(k, Termination::MaxDistance);
+            return;
           }
-          if (ek >= 0.f) {
-            t[k] += ek;
-            lf[k] = ls[k] = 0.f;
-            omega[k] = omega0;
-            if (t[k] >= tm[k]) end(k, Termination::MaxDistance);
-            continue;
-          }
-        } else if (ek >= 0.f) {  // crossed past max distance
-          end(k, Termination::MaxDistance);
-          continue;
+          if (enter >= 0.f) ek = enter + box_nudge;  // crossed like an empty cell
+          else ek = sp->probe(p, dir, inv, &tk);
         } else {
-          tk = sp->cell_tape(cell[k]);
+          ek = sp->probe(p, dir, inv, &tk);
         }
-        eval_slot[ne] = k;
-        eval_id[ne] = tk;
-        px[ne] = x[k], py[ne] = y[k], pz[ne] = z[k];
-        ++ne;
+        if (ek >= 0.f) {
+          t[k] += ek;
+          lf[k] = ls[k] = 0.f;
+          omega[k] = omega0;
+          if (t[k] >= tm[k]) end(k, Termination::MaxDistance);
+          return;
+        }
+      } else if (ek >= 0.f) {  // crossed past max distance
+        end(k, Termination::MaxDistance);
+        return;
+      } else {
+        tk = sp->cell_tape(cell[k]);
+      }
+      eval_slot[ne] = k;
+      eval_id[ne] = tk;
+      px[ne] = x[k], py[ne] = y[k], pz[ne] = z[k];
+      ++ne;
+    };
+#if defined(__AVX512F__)
+    if (vector_rounds) {
+      // The lanes in cells to evaluate (exit -1) gathered sixteen at a time; the others to do
+      // (outside the inner grid, or crossed past their max distance) served one by one after.
+      alignas(64) uint32_t ecell[L];
+      alignas(64) int others[L];
+      int no = 0;
+      const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+      for (int k0 = 0; k0 < count; k0 += 16) {
+        const int left = count - k0;
+        const __mmask16 valid = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
+        const __m128i td = _mm_loadu_si128(reinterpret_cast<const __m128i*>(todo + k0));
+        const __mmask16 want = _mm_mask_test_epi8_mask(valid, td, td);
+        if (want == 0) continue;
+        const __m512 ex = _mm512_load_ps(exit + k0);
+        const __mmask16 in_cell = _mm512_mask_cmp_ps_mask(want, ex, _mm512_set1_ps(-1.f), _CMP_EQ_OQ);
+        const __m512i slot = _mm512_add_epi32(iota, _mm512_set1_epi32(k0));
+        _mm512_mask_compressstoreu_epi32(eval_slot + ne, in_cell, slot);
+        _mm512_mask_compressstoreu_ps(px + ne, in_cell, _mm512_load_ps(x + k0));
+        _mm512_mask_compressstoreu_ps(py + ne, in_cell, _mm512_load_ps(y + k0));
+        _mm512_mask_compressstoreu_ps(pz + ne, in_cell, _mm512_load_ps(z + k0));
+        _mm512_mask_compressstoreu_epi32(ecell + ne, in_cell, _mm512_load_si512(cell + k0));
+        _mm512_mask_compressstoreu_epi32(others + no, static_cast<__mmask16>(want & ~in_cell), slot);
+        ne += std::popcount(static_cast<unsigned>(in_cell));
+        no += std::popcount(static_cast<unsigned>(want & ~in_cell));
+      }
+      for (int j = 0; j < ne; ++j) eval_id[j] = sp->cell_tape(ecell[j]);
+      for (int j = 0; j < no; ++j) serve(others[j]);
+    } else
+#endif
+    {
+      for (unsigned k = static_cast<unsigned>(count); k < ((static_cast<unsigned>(count) + 7u) & ~7u); ++k) todo[k] = 0;
+      for (int k0 = 0; k0 < count; k0 += 8) {
+        uint64_t w;
+        std::memcpy(&w, todo + k0, 8);
+        while (w) {
+          const int k = k0 + (std::countr_zero(w) >> 3);
+          w &= w - 1;  // each byte is 0 or 1: this clears the lowest one
+          serve(k);
+        }
       }
     }
     be.eval_ids(px, py, pz, eval_id, ne, f);
+#if defined(__AVX512F__)
+    if (vector_rounds) {
+      // The loop below for plain steps (omega 1: a step is f * relaxation), sixteen lanes at a
+      // time: each lane's slot state gathered, updated, scattered back (a ray is in one lane at
+      // most), and the rays that ended finished one by one.
+      const float* caps = sp->tape_caps();
+      const __m512 eps = _mm512_set1_ps(s.epsilon), relax = _mm512_set1_ps(s.relaxation);
+      const __m512i one = _mm512_set1_epi32(1), most = _mm512_set1_epi32(s.max_steps);
+      const bool abs_hit = s.hit == HitTest::Abs;
+      for (int j0 = 0; j0 < ne; j0 += 16) {
+        const int left = ne - j0;
+        const __mmask16 m = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
+        const __m512i slot = _mm512_maskz_loadu_epi32(m, eval_slot + j0);
+        const __m512i tape = _mm512_maskz_loadu_epi32(m, eval_id + j0);
+        const __m512 fv = _mm512_maskz_loadu_ps(m, f + j0);
+        const __m512 cap = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, tape, caps, 4);
+        const __m512i ev = _mm512_add_epi32(_mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m, slot, evals, 4), one);
+        __m512i cn = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m, slot, counted, 4);
+        const __m512 tt = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, slot, t, 4);
+        const __m512 tmv = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, slot, tm, 4);
+        // (A value at its cell's cap does not spend the budget; NaN compares unequal.)
+        cn = _mm512_mask_add_epi32(cn, _mm512_mask_cmp_ps_mask(m, fv, cap, _CMP_NEQ_UQ), cn, one);
+        const __m512 hv = abs_hit ? _mm512_abs_ps(fv) : fv;
+        const __mmask16 hit = _mm512_mask_cmp_ps_mask(m, hv, eps, _CMP_LT_OQ);
+        const __mmask16 step = static_cast<__mmask16>(m & ~hit);
+        const __m512 tn = _mm512_mask_add_ps(tt, step, tt, _mm512_mul_ps(fv, relax));
+        const __mmask16 far = _mm512_mask_cmp_ps_mask(step, tn, tmv, _CMP_GE_OQ);
+        const __mmask16 spent = _mm512_mask_cmpge_epi32_mask(static_cast<__mmask16>(step & ~far), cn, most);
+        _mm512_mask_i32scatter_epi32(evals, m, slot, ev, 4);
+        _mm512_mask_i32scatter_epi32(counted, m, slot, cn, 4);
+        _mm512_mask_i32scatter_ps(lastf, m, slot, fv, 4);
+        _mm512_mask_i32scatter_ps(t, step, slot, tn, 4);
+        for (unsigned w = hit; w; w &= w - 1) {
+          const int k = eval_slot[j0 + std::countr_zero(w)];
+          finish(k, t[k], Termination::Hit);
+        }
+        for (unsigned w = far; w; w &= w - 1) end(eval_slot[j0 + std::countr_zero(w)], Termination::MaxDistance);
+        for (unsigned w = spent; w; w &= w - 1) end(eval_slot[j0 + std::countr_zero(w)], Termination::MaxSteps);
+      }
+    } else
+#endif
     for (int j = 0; j < ne; ++j) {
       const int k = eval_slot[j];
-      MarchResult& r = out[id[k]];
-      r.steps = ++evals[k];
-      r.f = f[j];
+      ++evals[k];
+      lastf[k] = f[j];
       // A value at its cell's cap is a lower bound, a step shorter than the field's: it does
       // not spend the ray's budget of evaluations (the rounds still bound the loop).
       if (!(f[j] == sp->tape_cap(eval_id[j]))) ++counted[k];
@@ -649,9 +743,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         t[k] += ls[k];
         omega[k] = 1.f;
       } else if (is_hit(f[j], s)) {
-        r.t = t[k];
-        r.reason = Termination::Hit;
-        done[k] = 1;
+        finish(k, t[k], Termination::Hit);
         continue;
       } else {
         lf[k] = f[j];
@@ -672,14 +764,11 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       ox[k] = ox[j], oy[k] = oy[j], oz[k] = oz[j], dx[k] = dx[j], dy[k] = dy[j], dz[k] = dz[j];
       vx[k] = vx[j], vy[k] = vy[j], vz[k] = vz[j];
       tm[k] = tm[j], t[k] = t[j], omega[k] = omega[j], lf[k] = lf[j], ls[k] = ls[j];
-      evals[k] = evals[j], counted[k] = counted[j];
+      evals[k] = evals[j], counted[k] = counted[j], lastf[k] = lastf[j];
     });
   }
   for (int k = 0; k < count; ++k)
-    if (!done[k]) {
-      out[id[k]].t = tm[k];
-      out[id[k]].reason = Termination::MaxSteps;
-    }
+    if (!done[k]) end(k, Termination::MaxSteps);
 }
 
 }  // namespace
@@ -1655,6 +1744,7 @@ RenderResult render_tape(const Scene& original, const Tape& tape, float relaxati
                           : "the render is too small to pay for compiling; --jit compiles";
   for (int i = 0; i < threads; ++i)
     workers.push_back(std::make_unique<Worker>(scene, tape, lights, images, spatial.get(), nullptr));
+  for (auto& w : workers) w->batch.portable_marching = opts.portable_marching;
   if (spatial && cull)
     for (auto& w : workers) {
       w->batch.set_cull(&*cull);
