@@ -597,11 +597,11 @@ TEST(Prune, BlendedRenderIsTheUnprunedOne3D) {
   expect_same_picture(pruned, whole, s.render.epsilon);
 }
 
-// The packet marcher's bookkeeping in 512-bit registers (where the build has AVX-512) and in
-// its plain loops (RenderOptions::portable_marching): the same image, the same layers of
-// every ray's end (steps, reasons, depths, the field's last values) and the same counts, on
-// a blended field with cones and shadows, on the same field marched from the eye (the steps
-// layer turns the cones off), and on a tight budget of steps, where rays run out.
+// The packet marcher's bookkeeping and its grouping of lanes by cell in 512-bit registers
+// (where the build has AVX-512) and in their plain loops (RenderOptions::portable_marching):
+// the same image, the same layers of every ray's end (steps, reasons, depths) and the same
+// counts, on a blended field with cones and shadows, on the same field marched from the eye
+// (the steps layer turns the cones off), and on a tight budget of steps, where rays run out.
 TEST(Prune, VectorBookkeepingIsThePlainLoops) {
   auto same = [](const Scene& s, unsigned aovs, const char* what) -> RenderStats {
     RenderOptions o;

@@ -8,6 +8,10 @@
 #include <deque>
 #include <memory>
 #include <thread>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
@@ -655,6 +659,33 @@ void SpatialField::probe_inner_many(int n, const float* x, const float* y, const
     }
     // The entries: one load, two for a refined top cell.
     uint32_t* ent = cell + k0;
+#if defined(__AVX512F__)
+    // (Sixteen lanes at a time by gathers: the same loads. The shifts in their maskz forms
+    // with every lane: GCC 12 warns of the plain ones' undefined pass-through operand.)
+    const __m512i one = _mm512_set1_epi32(1);
+    constexpr __mmask16 kAll = 0xffff;
+    for (int k = 0; k < m; k += 16) {
+      const __mmask16 lanes = m - k >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << (m - k)) - 1u);
+      const __m512i a = _mm512_maskz_loadu_epi32(lanes, at + k);
+      const __mmask16 in = _mm512_mask_cmpge_epi32_mask(lanes, a, _mm512_setzero_si512());
+      __m512i e = _mm512_mask_i32gather_epi32(_mm512_set1_epi32(static_cast<int>(kOutside)), in, a, top, 4);
+      const __mmask16 refined = _mm512_mask_test_epi32_mask(in, e, _mm512_set1_epi32(static_cast<int>(kBlockFlag)));
+      if (refined) {
+        const __m512i levels = _mm512_and_si512(_mm512_maskz_srli_epi32(kAll, e, kBlockLevelShift), _mm512_set1_epi32(7));
+        const __m512i drop = _mm512_sub_epi32(_mm512_set1_epi32(block), levels);
+        const __m512i mask = _mm512_sub_epi32(_mm512_maskz_sllv_epi32(kAll, one, levels), one);
+        auto part = [&](const float* f) {
+          return _mm512_and_si512(_mm512_maskz_srlv_epi32(kAll, _mm512_maskz_cvttps_epi32(kAll, _mm512_load_ps(f + k)), drop), mask);
+        };
+        const __m512i bx = part(fx), by = part(fy), bz = part(fz);
+        const __m512i inner =
+            _mm512_add_epi32(_mm512_maskz_sllv_epi32(kAll, _mm512_add_epi32(_mm512_maskz_sllv_epi32(kAll, bz, levels), by), levels), bx);
+        const __m512i at_block = _mm512_add_epi32(_mm512_and_si512(e, _mm512_set1_epi32(static_cast<int>(kBlockOffset))), inner);
+        e = _mm512_mask_i32gather_epi32(e, refined, at_block, blocks, 4);
+      }
+      _mm512_mask_storeu_epi32(ent + k, lanes, e);
+    }
+#else
     for (int k = 0; k < m; ++k) {
       uint32_t e = kOutside;
       if (at[k] >= 0) {
@@ -670,6 +701,7 @@ void SpatialField::probe_inner_many(int n, const float* x, const float* y, const
       }
       ent[k] = e;
     }
+#endif
     // at_entry()'s exits, for every lane (kept for the empty cells).
     for (int k = 0; k < m; ++k) {
       const uint32_t e = ent[k];

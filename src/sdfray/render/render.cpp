@@ -207,6 +207,9 @@ class PacketField {
       std::fill(std::begin(stamp_), std::end(stamp_), 0u);
       epoch_ = 1;
     }
+#if defined(__AVX512F__)
+    if (!m && !portable_marching) return grouped_by_masks(x, y, z, ids, n, out);
+#endif
     uint32_t gid[L];
     uint16_t group[L];
     int count[L + 1], ng = 0;
@@ -240,30 +243,105 @@ class PacketField {
       const int j = lane[k];
       gx[k] = x[j], gy[k] = y[j], gz[k] = z[j];
     }
-    // Small groups whose tapes are chains of smooth unions run two by two (run_chain_pair):
-    // one waits for the next (each group's values have their own places, so the order of
-    // the groups does not matter).
+    run_groups(ng, gid, count, gx, gy, gz, gf, m ? gm : nullptr);
+    for (int k = 0; k < n; ++k) {
+      out[lane[k]] = gf[k];
+      if (m) m[lane[k]] = gm[k];
+    }
+  }
+#if defined(__AVX512F__)
+  // grouped() for values alone, sixteen lanes at a time: the distinct ids from where the
+  // lanes' id changes (hashed as grouped() hashes them), each group's lanes as masks of
+  // blocks of sixteen, gathered by compress and their values put back by expand (grouped()'s
+  // loops lane by lane, each waiting on the store before it, had cost a tenth of a render).
+  // The same groups in the same order, each group's lanes in order.
+  void grouped_by_masks(const float* x, const float* y, const float* z, const uint32_t* ids, int n, float* out) {
+    constexpr int B = L / 16;
+    const int nb = (n + 15) / 16;
+    auto valid = [&](int b) {
+      const int left = n - 16 * b;
+      return left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
+    };
+    uint32_t gid[L];
+    int ng = 0;
+    for (int b = 0; b < nb; ++b) {
+      const __mmask16 v = valid(b);
+      const __m512i cur = _mm512_maskz_loadu_epi32(v, ids + 16 * b);
+      // (Lane 0's neighbour is the block before's last lane; none for the first block.)
+      const __mmask16 has_prev = b == 0 ? static_cast<__mmask16>(v & ~1u) : v;
+      const __m512i prev = _mm512_maskz_loadu_epi32(has_prev, ids + 16 * b - 1);
+      unsigned starts = _mm512_mask_cmpneq_epi32_mask(has_prev, cur, prev) | (v & ~has_prev);
+      for (; starts; starts &= starts - 1) {
+        const uint32_t id = ids[16 * b + std::countr_zero(starts)];
+        uint32_t h = (id * 2654435761u) >> (32 - std::countr_zero(static_cast<unsigned>(kTable)));
+        while (stamp_[h] == epoch_ && gid[slot_of_[h]] != id) h = (h + 1) & (kTable - 1);
+        if (stamp_[h] != epoch_) {
+          stamp_[h] = epoch_;
+          slot_of_[h] = static_cast<uint16_t>(ng);
+          gid[ng++] = id;
+        }
+      }
+    }
+    __mmask16 mask[L][B];
+    int count[L + 1];
+    count[0] = 0;
+    alignas(64) float gx[L], gy[L], gz[L], gf[L];
+    __m512 bx[B], by[B], bz[B];
+    for (int b = 0; b < nb; ++b) {
+      const __mmask16 v = valid(b);
+      bx[b] = _mm512_maskz_loadu_ps(v, x + 16 * b);
+      by[b] = _mm512_maskz_loadu_ps(v, y + 16 * b);
+      bz[b] = _mm512_maskz_loadu_ps(v, z + 16 * b);
+    }
+    for (int g = 0; g < ng; ++g) {
+      const __m512i want = _mm512_set1_epi32(static_cast<int>(gid[g]));
+      int at = count[g];
+      for (int b = 0; b < nb; ++b) {
+        const __mmask16 k = _mm512_mask_cmpeq_epi32_mask(valid(b), _mm512_maskz_loadu_epi32(valid(b), ids + 16 * b), want);
+        mask[g][b] = k;
+        _mm512_mask_compressstoreu_ps(gx + at, k, bx[b]);
+        _mm512_mask_compressstoreu_ps(gy + at, k, by[b]);
+        _mm512_mask_compressstoreu_ps(gz + at, k, bz[b]);
+        at += std::popcount(static_cast<unsigned>(k));
+      }
+      count[g + 1] = at;
+    }
+    run_groups(ng, gid, count, gx, gy, gz, gf, nullptr);
+    for (int g = 0; g < ng; ++g) {
+      int at = count[g];
+      for (int b = 0; b < nb; ++b) {
+        const __mmask16 k = mask[g][b];
+        if (k == 0) continue;
+        _mm512_mask_storeu_ps(out + 16 * b, k, _mm512_mask_expandloadu_ps(_mm512_setzero_ps(), k, gf + at));
+        at += std::popcount(static_cast<unsigned>(k));
+      }
+    }
+  }
+#endif
+  // The ng groups of grouped(), group g's `count[g + 1] - count[g]` lanes from count[g] of
+  // (x, y, z), tape gid[g], its values into out (and materials into mats, when given) at
+  // the same places. Small groups whose tapes are chains of smooth unions run two by two
+  // (run_chain_pair): one waits for the next (each group's values have their own places, so
+  // the order of the groups does not matter).
+  void run_groups(int ng, const uint32_t* gid, const int* count, const float* x, const float* y, const float* z,
+                  float* out, MaterialSample* mats) {
     int waiting = -1;
     for (int g = 0; g < ng; ++g) {
       const int first = count[g], size = count[g + 1] - first;
-      if (!m && pairs(gid[g], size)) {
+      if (!mats && pairs(gid[g], size)) {
         if (waiting < 0) {
           waiting = g;
           continue;
         }
-        pair(gid[waiting], gid[g], count[waiting], count[waiting + 1] - count[waiting], first, size, gx, gy, gz, gf);
+        pair(gid[waiting], gid[g], count[waiting], count[waiting + 1] - count[waiting], first, size, x, y, z, out);
         waiting = -1;
         continue;
       }
-      one(gid[g], gx + first, gy + first, gz + first, size, gf + first, m ? gm + first : nullptr);
+      one(gid[g], x + first, y + first, z + first, size, out + first, mats ? mats + first : nullptr);
     }
     if (waiting >= 0) {
       const int first = count[waiting];
-      one(gid[waiting], gx + first, gy + first, gz + first, count[waiting + 1] - first, gf + first, nullptr);
-    }
-    for (int k = 0; k < n; ++k) {
-      out[lane[k]] = gf[k];
-      if (m) m[lane[k]] = gm[k];
+      one(gid[waiting], x + first, y + first, z + first, count[waiting + 1] - first, out + first, nullptr);
     }
   }
   // Whether group `id` of `size` lanes runs in pairs (chain_pairs).

@@ -138,8 +138,9 @@ struct RenderOptions {
   // same image, fewer steps (`--no-free-space` turns it off, to compare; so does Prune::Off,
   // the brute-force path).
   bool free_space = true;
-  // The packet marcher's bookkeeping in its plain loops even where the build has AVX-512
-  // (whose loops give the same image): for tests that compare the two.
+  // The packet marcher's bookkeeping and its grouping of lanes by cell in their plain loops
+  // even where the build has AVX-512 (whose loops give the same image): for tests that
+  // compare the two.
   bool portable_marching = false;
 };
 
