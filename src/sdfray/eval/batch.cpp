@@ -490,7 +490,12 @@ inline __m256 min8(__m256 a, __m256 b) {
   const __m256 m = _mm256_min_ps(b, a);  // (minps: b < a ? b : a, a where either is NaN)
   return _mm256_blendv_ps(m, _mm256_set1_ps(kNaN), _mm256_cmp_ps(a, b, _CMP_UNORD_Q));
 }
-// smooth_min_positive(a, b, k).
+// smooth_min_positive(a, b, k), but for a NaN's bits: where a or b is NaN the result is a NaN,
+// though not necessarily kNaN (canonical8 makes it so, once, at a chain's end). Where |a - b|
+// >= k the blend is off (h = 0, and the fused step adds -0 to the min, which leaves it as it
+// is). No test skips the blend where every lane is that far: it is on in about two joins in
+// three of molecule.json's cells, and the branch's mispredictions cost more than the division
+// and products it saved (its chains took a fifth longer).
 inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
   const __m256 sign = _mm256_set1_ps(-0.f), zero = _mm256_setzero_ps();
   const __m256 e = _mm256_sub_ps(k, _mm256_andnot_ps(sign, _mm256_sub_ps(a, b)));
@@ -498,19 +503,10 @@ inline __m256 smooth8(__m256 a, __m256 b, __m256 k) {
   const __m256 h = _mm256_div_ps(g, k);
   const __m256 m = _mm256_min_ps(b, a);
   // -(hk 0.25) + m: the fused step of -hk, 0.25 and m (the negation is exact).
-  const __m256 r = _mm256_fnmadd_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), _mm256_set1_ps(0.25f), m);
-  return _mm256_blendv_ps(r, _mm256_set1_ps(kNaN), _mm256_cmp_ps(r, r, _CMP_UNORD_Q));
+  return _mm256_fnmadd_ps(_mm256_mul_ps(_mm256_mul_ps(h, h), k), _mm256_set1_ps(0.25f), m);
 }
-// smooth8(a, b, k), taking min(a, b) at once where every lane's |a - b| is at least k (the
-// blend is off there: h = 0, and the fused step adds -0 to the min, which leaves it as it
-// is; a NaN fails the test): the smooth minimum's division and products stand on the running
-// value's chain of dependences, and most spheres of a cell lie beyond the blend of it.
-inline __m256 smooth8_far(__m256 a, __m256 b, __m256 k) {
-  const __m256 sign = _mm256_set1_ps(-0.f);
-  const __m256 far = _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(a, b)), k, _CMP_GE_OQ);
-  if (_mm256_movemask_ps(far) == 0xff) return _mm256_min_ps(b, a);
-  return smooth8(a, b, k);
-}
+// A NaN as kNaN, other values as they are.
+inline __m256 canonical8(__m256 a) { return _mm256_blendv_ps(a, _mm256_set1_ps(kNaN), _mm256_cmp_ps(a, a, _CMP_UNORD_Q)); }
 // The AVX registers chain_blocks runs in: eight lanes, a partial block by masks.
 struct Avx8 {
   using V = __m256;
@@ -526,7 +522,8 @@ struct Avx8 {
   static V splat(float f) { return _mm256_set1_ps(f); }
   static V dist(const Instr& in, V x, V y, V z) { return dist8(in, x, y, z); }
   static V min(V a, V b) { return min8(a, b); }
-  static V smooth_far(V a, V b, V k) { return smooth8_far(a, b, k); }
+  static V smooth(V a, V b, V k) { return smooth8(a, b, k); }
+  static V canonical(V a) { return canonical8(a); }
   static V sub(V a, V b) { return _mm256_sub_ps(a, b); }
   static V plain_min(V a, V b) { return _mm256_min_ps(a, b); }
   // Whether a >= b in every one of the first `left` lanes (all eight from eight on).
@@ -563,7 +560,7 @@ void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3,
   const V k = R::splat(kSmoothJoin ? c.k : 0.f);
   const V inf = R::splat(std::numeric_limits<float>::infinity());
   auto join = [&](V a, V d) {
-    if constexpr (kSmoothJoin) return R::smooth_far(a, d, k);
+    if constexpr (kSmoothJoin) return R::smooth(a, d, k);
     else return R::min(a, d);
   };
   V buf0[kRun], buf1[kRun];
@@ -616,6 +613,7 @@ void chain_blocks(const Tape& tape, const SphereChain& c, const uint32_t* dist3,
         if constexpr (kTwo) a1 = join(a1, buf1[j]);
       }
     }
+    if constexpr (kSmoothJoin) a0 = R::canonical(a0), a1 = R::canonical(a1);  // (smooth() leaves NaNs' bits)
     if (c.capped) a0 = R::min(a0, R::splat(c.cap)), a1 = R::min(a1, R::splat(c.cap));
     R::store(out + o0, left0, a0);
     if constexpr (kTwo) R::store(out + o1, left1, a1);
@@ -662,9 +660,10 @@ void chain_pair(const Tape& ta, const SphereChain& ca, const float* xa, const fl
   V a0 = buf0[0], a1 = buf1[0];  // (the first sphere is never left out)
   uint32_t s = 1;
   for (const uint32_t both = std::min(n0, n1); s < both; ++s)
-    a0 = R::smooth_far(a0, buf0[need0[s]], k0), a1 = R::smooth_far(a1, buf1[need1[s]], k1);
-  for (uint32_t s0 = s; s0 < n0; ++s0) a0 = R::smooth_far(a0, buf0[need0[s0]], k0);
-  for (uint32_t s1 = s; s1 < n1; ++s1) a1 = R::smooth_far(a1, buf1[need1[s1]], k1);
+    a0 = R::smooth(a0, buf0[need0[s]], k0), a1 = R::smooth(a1, buf1[need1[s]], k1);
+  for (uint32_t s0 = s; s0 < n0; ++s0) a0 = R::smooth(a0, buf0[need0[s0]], k0);
+  for (uint32_t s1 = s; s1 < n1; ++s1) a1 = R::smooth(a1, buf1[need1[s1]], k1);
+  a0 = R::canonical(a0), a1 = R::canonical(a1);
   if (ca.capped) a0 = R::min(a0, R::splat(ca.cap));
   if (cb.capped) a1 = R::min(a1, R::splat(cb.cap));
   R::store(outa, na, a0);
@@ -694,13 +693,10 @@ inline __m512 smooth16(__m512 a, __m512 b, __m512 k) {
   const __m512 h = _mm512_div_ps(g, k);
   const __m512 m = _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), b, a);
   const __m512 hk = _mm512_mul_ps(_mm512_mul_ps(h, h), k);
-  const __m512 r = _mm512_fnmadd_ps(hk, _mm512_set1_ps(0.25f), m);  // (as smooth8's)
-  return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(r, r, _CMP_UNORD_Q), r, _mm512_set1_ps(kNaN));
+  return _mm512_fnmadd_ps(hk, _mm512_set1_ps(0.25f), m);  // (as smooth8's)
 }
-inline __m512 smooth16_far(__m512 a, __m512 b, __m512 k) {
-  const __mmask16 far = _mm512_cmp_ps_mask(_mm512_abs_ps(_mm512_sub_ps(a, b)), k, _CMP_GE_OQ);
-  if (far == 0xffff) return _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), b, a);
-  return smooth16(a, b, k);
+inline __m512 canonical16(__m512 a) {
+  return _mm512_mask_blend_ps(_mm512_cmp_ps_mask(a, a, _CMP_UNORD_Q), a, _mm512_set1_ps(kNaN));
 }
 // The 512-bit registers: sixteen lanes, a partial block by the lanes' masks.
 struct Avx16 {
@@ -714,7 +710,8 @@ struct Avx16 {
   static V splat(float f) { return _mm512_set1_ps(f); }
   static V dist(const Instr& in, V x, V y, V z) { return dist16(in, x, y, z); }
   static V min(V a, V b) { return min16(a, b); }
-  static V smooth_far(V a, V b, V k) { return smooth16_far(a, b, k); }
+  static V smooth(V a, V b, V k) { return smooth16(a, b, k); }
+  static V canonical(V a) { return canonical16(a); }
   static V sub(V a, V b) { return _mm512_sub_ps(a, b); }
   static V plain_min(V a, V b) { return _mm512_maskz_min_ps(static_cast<__mmask16>(0xffff), a, b); }
   static bool all_ge(V a, V b, int left) {
