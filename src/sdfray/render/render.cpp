@@ -643,6 +643,10 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
   alignas(64) float px[L], py[L], pz[L], f[L];
   alignas(64) int eval_slot[L];
   alignas(64) uint32_t eval_id[L];
+  // (The vector rounds': per block of sixteen slots, those evaluated in their cells, the
+  // blocks, and how many of the lanes evaluated come first in the slots' order.)
+  [[maybe_unused]] uint16_t in_cells[L / 16];
+  [[maybe_unused]] int nb_cell = 0, ne_cells = 0;
   // A ray's result is written when it ends: at t, for the reason, with its evaluations and
   // the last value (infinity: never evaluated).
   auto finish = [&](int k, float at, Termination why) {
@@ -730,15 +734,18 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       alignas(64) uint32_t ecell[L];
       alignas(64) int others[L];
       int no = 0;
+      nb_cell = (count + 15) / 16;
       const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
       for (int k0 = 0; k0 < count; k0 += 16) {
         const int left = count - k0;
         const __mmask16 valid = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
         const __m128i td = _mm_loadu_si128(reinterpret_cast<const __m128i*>(todo + k0));
         const __mmask16 want = _mm_mask_test_epi8_mask(valid, td, td);
+        in_cells[k0 / 16] = 0;
         if (want == 0) continue;
         const __m512 ex = _mm512_load_ps(exit + k0);
         const __mmask16 in_cell = _mm512_mask_cmp_ps_mask(want, ex, _mm512_set1_ps(-1.f), _CMP_EQ_OQ);
+        in_cells[k0 / 16] = in_cell;
         const __m512i slot = _mm512_add_epi32(iota, _mm512_set1_epi32(k0));
         _mm512_mask_compressstoreu_epi32(eval_slot + ne, in_cell, slot);
         _mm512_mask_compressstoreu_ps(px + ne, in_cell, _mm512_load_ps(x + k0));
@@ -750,6 +757,7 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         no += std::popcount(static_cast<unsigned>(want & ~in_cell));
       }
       for (int j = 0; j < ne; ++j) eval_id[j] = sp->cell_tape(ecell[j]);
+      ne_cells = ne;
       for (int j = 0; j < no; ++j) serve(others[j]);
     } else
 #endif
@@ -765,49 +773,8 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         }
       }
     }
-    be.eval_ids(px, py, pz, eval_id, ne, f);
-#if defined(__AVX512F__)
-    if (vector_rounds) {
-      // The loop below for plain steps (omega 1: a step is f * relaxation), sixteen lanes at a
-      // time: each lane's slot state gathered, updated, scattered back (a ray is in one lane at
-      // most), and the rays that ended finished one by one.
-      const float* caps = sp->tape_caps();
-      const __m512 eps = _mm512_set1_ps(s.epsilon), relax = _mm512_set1_ps(s.relaxation);
-      const __m512i one = _mm512_set1_epi32(1), most = _mm512_set1_epi32(s.max_steps);
-      const bool abs_hit = s.hit == HitTest::Abs;
-      for (int j0 = 0; j0 < ne; j0 += 16) {
-        const int left = ne - j0;
-        const __mmask16 m = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
-        const __m512i slot = _mm512_maskz_loadu_epi32(m, eval_slot + j0);
-        const __m512i tape = _mm512_maskz_loadu_epi32(m, eval_id + j0);
-        const __m512 fv = _mm512_maskz_loadu_ps(m, f + j0);
-        const __m512 cap = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, tape, caps, 4);
-        const __m512i ev = _mm512_add_epi32(_mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m, slot, evals, 4), one);
-        __m512i cn = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m, slot, counted, 4);
-        const __m512 tt = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, slot, t, 4);
-        const __m512 tmv = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, slot, tm, 4);
-        // (A value at its cell's cap does not spend the budget; NaN compares unequal.)
-        cn = _mm512_mask_add_epi32(cn, _mm512_mask_cmp_ps_mask(m, fv, cap, _CMP_NEQ_UQ), cn, one);
-        const __m512 hv = abs_hit ? _mm512_abs_ps(fv) : fv;
-        const __mmask16 hit = _mm512_mask_cmp_ps_mask(m, hv, eps, _CMP_LT_OQ);
-        const __mmask16 step = static_cast<__mmask16>(m & ~hit);
-        const __m512 tn = _mm512_mask_add_ps(tt, step, tt, _mm512_mul_ps(fv, relax));
-        const __mmask16 far = _mm512_mask_cmp_ps_mask(step, tn, tmv, _CMP_GE_OQ);
-        const __mmask16 spent = _mm512_mask_cmpge_epi32_mask(static_cast<__mmask16>(step & ~far), cn, most);
-        _mm512_mask_i32scatter_epi32(evals, m, slot, ev, 4);
-        _mm512_mask_i32scatter_epi32(counted, m, slot, cn, 4);
-        _mm512_mask_i32scatter_ps(lastf, m, slot, fv, 4);
-        _mm512_mask_i32scatter_ps(t, step, slot, tn, 4);
-        for (unsigned w = hit; w; w &= w - 1) {
-          const int k = eval_slot[j0 + std::countr_zero(w)];
-          finish(k, t[k], Termination::Hit);
-        }
-        for (unsigned w = far; w; w &= w - 1) end(eval_slot[j0 + std::countr_zero(w)], Termination::MaxDistance);
-        for (unsigned w = spent; w; w &= w - 1) end(eval_slot[j0 + std::countr_zero(w)], Termination::MaxSteps);
-      }
-    } else
-#endif
-    for (int j = 0; j < ne; ++j) {
+    // The evaluated lane j's result, lane by lane.
+    auto result = [&](int j) {
       const int k = eval_slot[j];
       ++evals[k];
       lastf[k] = f[j];
@@ -822,18 +789,73 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
         omega[k] = 1.f;
       } else if (is_hit(f[j], s)) {
         finish(k, t[k], Termination::Hit);
-        continue;
+        return;
       } else {
         lf[k] = f[j];
         ls[k] = f[j] * s.relaxation * omega[k];
         t[k] += ls[k];
         if (t[k] >= tm[k]) {
           end(k, Termination::MaxDistance);
-          continue;
+          return;
         }
       }
       if (counted[k] >= s.max_steps) end(k, Termination::MaxSteps);
-    }
+    };
+    be.eval_ids(px, py, pz, eval_id, ne, f);
+#if defined(__AVX512F__)
+    if (vector_rounds) {
+      // The loop below for plain steps (omega 1: a step is f * relaxation), for the lanes
+      // evaluated in their cells sixteen slots at a time: their values (the first ne_cells of
+      // the list, in the slots' order) put back in their slots by expand, each slot's state
+      // updated in place, and the rays that ended finished one by one; then the others (served
+      // one by one) by the loop itself.
+      const float* caps = sp->tape_caps();
+      const __m512 eps = _mm512_set1_ps(s.epsilon), relax = _mm512_set1_ps(s.relaxation);
+      const __m512i one = _mm512_set1_epi32(1), most = _mm512_set1_epi32(s.max_steps);
+      const bool abs_hit = s.hit == HitTest::Abs;
+      alignas(64) float capf[L];
+      for (int j0 = 0; j0 < ne_cells; j0 += 16) {
+        const int left = ne_cells - j0;
+        const __mmask16 m = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
+        const __m512i tape = _mm512_maskz_loadu_epi32(m, eval_id + j0);
+        _mm512_store_ps(capf + j0, _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, tape, caps, 4));
+      }
+      int at = 0;
+      for (int b = 0; b < nb_cell; ++b) {
+        const __mmask16 m = in_cells[b];
+        if (m == 0) continue;
+        float* const tb = t + 16 * b;
+        int* const eb = evals + 16 * b;
+        int* const cb = counted + 16 * b;
+        const __m512 fv = _mm512_maskz_expandloadu_ps(m, f + at);
+        const __m512 cap = _mm512_maskz_expandloadu_ps(m, capf + at);
+        at += std::popcount(static_cast<unsigned>(m));
+        const __m512 tt = _mm512_load_ps(tb), tmv = _mm512_load_ps(tm + 16 * b);
+        const __m512i ev = _mm512_mask_add_epi32(_mm512_load_si512(eb), m, _mm512_load_si512(eb), one);
+        __m512i cn = _mm512_load_si512(cb);
+        // (A value at its cell's cap does not spend the budget; NaN compares unequal.)
+        cn = _mm512_mask_add_epi32(cn, _mm512_mask_cmp_ps_mask(m, fv, cap, _CMP_NEQ_UQ), cn, one);
+        const __m512 hv = abs_hit ? _mm512_abs_ps(fv) : fv;
+        const __mmask16 hit = _mm512_mask_cmp_ps_mask(m, hv, eps, _CMP_LT_OQ);
+        const __mmask16 step = static_cast<__mmask16>(m & ~hit);
+        const __m512 tn = _mm512_mask_add_ps(tt, step, tt, _mm512_mul_ps(fv, relax));
+        const __mmask16 far = _mm512_mask_cmp_ps_mask(step, tn, tmv, _CMP_GE_OQ);
+        const __mmask16 spent = _mm512_mask_cmpge_epi32_mask(static_cast<__mmask16>(step & ~far), cn, most);
+        _mm512_store_si512(eb, ev);
+        _mm512_store_si512(cb, cn);
+        _mm512_store_ps(lastf + 16 * b, _mm512_mask_mov_ps(_mm512_load_ps(lastf + 16 * b), m, fv));
+        _mm512_store_ps(tb, tn);
+        for (unsigned w = hit; w; w &= w - 1) {
+          const int k = 16 * b + std::countr_zero(w);
+          finish(k, t[k], Termination::Hit);
+        }
+        for (unsigned w = far; w; w &= w - 1) end(16 * b + std::countr_zero(w), Termination::MaxDistance);
+        for (unsigned w = spent; w; w &= w - 1) end(16 * b + std::countr_zero(w), Termination::MaxSteps);
+      }
+      for (int j = ne_cells; j < ne; ++j) result(j);
+    } else
+#endif
+      for (int j = 0; j < ne; ++j) result(j);
     alive = 0;
     for (int k = 0; k < count; ++k) alive += done[k] ^ 1;
     if (alive == 0 || (alive + 15) / 16 == (count + 15) / 16) continue;
