@@ -264,12 +264,15 @@ class PacketField {
     };
     uint32_t gid[L];
     int ng = 0;
+    __m512i before = _mm512_setzero_si512();  // the block before's ids
     for (int b = 0; b < nb; ++b) {
       const __mmask16 v = valid(b);
       const __m512i cur = _mm512_maskz_loadu_epi32(v, ids + 16 * b);
-      // (Lane 0's neighbour is the block before's last lane; none for the first block.)
+      // Each lane's neighbour: the lane before, lane 0's the block before's last lane (none
+      // for the first block).
       const __mmask16 has_prev = b == 0 ? static_cast<__mmask16>(v & ~1u) : v;
-      const __m512i prev = _mm512_maskz_loadu_epi32(has_prev, ids + 16 * b - 1);
+      const __m512i prev = _mm512_maskz_alignr_epi32(static_cast<__mmask16>(0xffff), cur, before, 15);
+      before = cur;
       unsigned starts = _mm512_mask_cmpneq_epi32_mask(has_prev, cur, prev) | (v & ~has_prev);
       for (; starts; starts &= starts - 1) {
         const uint32_t id = ids[16 * b + std::countr_zero(starts)];
@@ -739,8 +742,10 @@ void march_packet(PacketField& be, int n, const vec3* o, const vec3* d, const fl
       for (int k0 = 0; k0 < count; k0 += 16) {
         const int left = count - k0;
         const __mmask16 valid = left >= 16 ? static_cast<__mmask16>(0xffff) : static_cast<__mmask16>((1u << left) - 1u);
-        const __m128i td = _mm_loadu_si128(reinterpret_cast<const __m128i*>(todo + k0));
-        const __mmask16 want = _mm_mask_test_epi8_mask(valid, td, td);
+        // (The sixteen bytes widened to words: a test of bytes would need AVX-512 BW.)
+        const __m512i td =
+            _mm512_maskz_cvtepu8_epi32(static_cast<__mmask16>(0xffff), _mm_loadu_si128(reinterpret_cast<const __m128i*>(todo + k0)));
+        const __mmask16 want = _mm512_mask_test_epi32_mask(valid, td, td);
         in_cells[k0 / 16] = 0;
         if (want == 0) continue;
         const __m512 ex = _mm512_load_ps(exit + k0);
