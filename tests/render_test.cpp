@@ -468,7 +468,9 @@ TEST(RenderCli, UnrenderableInputsAreErrors) {
   EXPECT_EQ(fixed.status, 0) << fixed.out;
   auto nowhere = test::run(cli() + " render " + scene + " --set eye=[0,1,0] --set target=[0,1,0] -o " + (dir / "n.png").string());
   EXPECT_EQ(nowhere.status, 65) << nowhere.out;
-  EXPECT_NE(nowhere.out.find("thesis.sdfr: error: the camera's `eye` and `target` are the same point"), std::string::npos)
+  EXPECT_NE(nowhere.out.find("--set: error: the camera's `eye` and `target` are the same point: it looks nowhere "
+                             "(as the overrides leave it)"),
+            std::string::npos)
       << nowhere.out;
   auto upright = test::run(cli() + " render " + scene + " --set eye=[0,3,0] --set target=[0,0,0] -o " + (dir / "u.png").string());
   EXPECT_EQ(upright.status, 65) << upright.out;
@@ -712,7 +714,8 @@ TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
   auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 32 --height 18 " +
                      "--set eye=[0,20,-4] --set max_steps=4 --set relaxation=1 --json --quiet -o " + (dir / "s.png").string());
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"step_budget\": 4"), std::string::npos) << r.out;  // the setting
+  EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;    // the most taken: some ray runs out
 }
 
 TEST(RenderCli, PixelTracePrintsEveryStep) {
@@ -720,6 +723,18 @@ TEST(RenderCli, PixelTracePrintsEveryStep) {
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("step    1  p = (0, 1.5, -4)  t = 0"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("hit after"), std::string::npos) << r.out;
+  // A trace writes no image, so an output or layers beside it are an error, not left unwritten.
+  const auto out = std::filesystem::temp_directory_path() / "sdfray_pixel_trace_output.png";
+  std::filesystem::remove(out);
+  for (const std::string& extra : {" -o " + out.string(), std::string(" --aov depth")}) {
+    auto both = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 64 --height 36 --pixel 32,30" + extra);
+    EXPECT_EQ(both.status, 64) << both.out;
+    EXPECT_NE(both.out.find("sdfray: error: --pixel traces one ray and writes no image: drop -o and --aov, or --pixel"),
+              std::string::npos)
+        << both.out;
+    EXPECT_EQ(both.out.find("step    1"), std::string::npos) << both.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 }  // namespace

@@ -20,12 +20,13 @@ int run_check(const CheckOptions& o) {
   LoadResult r = load_any(o.scene, {});
   if (!r) return report(*r.error);
   Scene scene = std::move(*r.scene);
+  const Camera loaded = scene.camera;  // (before the overrides)
   for (const std::string& kv : o.sets) {
     size_t eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) return report_usage("--set takes key=value, got `" + kv + "`");
     if (auto err = apply_setting(scene, kv.substr(0, eq), kv.substr(eq + 1))) return report(*err);
   }
-  if (auto d = camera_diagnostic(scene)) return report(*d);
+  if (auto d = camera_diagnostic(scene, &loaded)) return report(*d);
   try {
     CheckReport rep = check_scene(scene);
     std::string out = o.json ? report_json(rep) + "\n" : format_report(rep);

@@ -122,6 +122,7 @@ int run_render(const RenderCliOptions& o) {
     if (eq == std::string::npos || eq == 0) return report_usage(fmt::format("--set takes key=value, got `{}`", kv));
     overrides.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
   }
+  const Camera loaded = scene.camera;  // (before the overrides)
   for (size_t i = 0; i < overrides.size(); ++i) {
     const auto& [k, v] = overrides[i];
     if (auto err = apply_setting(scene, k, v)) {
@@ -134,7 +135,7 @@ int run_render(const RenderCliOptions& o) {
       return report(*err);
     }
   }
-  if (auto d = camera_diagnostic(scene)) return report(*d);
+  if (auto d = camera_diagnostic(scene, &loaded)) return report(*d);
   MarchingField field;
   try {
     field = prepare_marching(scene);
@@ -303,7 +304,8 @@ int run_render(const RenderCliOptions& o) {
     j["shadow_rays"] = st.shadow_rays;
     j["mean_steps_primary"] = st.primary_steps / prim;
     j["mean_steps_shadow"] = st.shadow_rays ? static_cast<double>(st.shadow_steps) / st.shadow_rays : 0.0;
-    j["max_steps"] = st.max_steps_seen;
+    j["max_steps"] = st.max_steps_seen;        // the most a primary ray took
+    j["step_budget"] = scene.render.max_steps;  // what a ray may take (scaled under "auto")
     j["tape_size"] = tape.size();
     j["pruned"] = st.pruned;
     j["mean_tape_per_eval"] = st.tape_groups ? static_cast<double>(st.tape_instructions) / st.tape_groups
@@ -383,7 +385,7 @@ int run_render(const RenderCliOptions& o) {
 std::function<int()> add_render(CLI::App& app) {
   auto o = std::make_shared<RenderCliOptions>();
   app.add_option("scene", o->scene, "Scene file (.sdfr, .vm, .json); `-` reads a scene from stdin")->required();
-  app.add_option("-o,--output", o->output,
+  auto* output = app.add_option("-o,--output", o->output,
                  "Output image: .png or .ppm (default out.png), or .exr for float layers (beauty and --aov)");
   app.add_option("--aov", o->aovs,
                  "Diagnostic layers, comma-separated: depth, normal, steps, reason, material, f, color, all; "
@@ -409,7 +411,12 @@ std::function<int()> add_render(CLI::App& app) {
                "March every ray to its end, also where the field is known to lie above epsilon the rest of its way "
                "(same image, more steps)");
   app.add_flag("--no-prune", o->no_prune, "Evaluate the whole tape everywhere (no pruning; the same image: 2D sign pictures to the byte, 3D within a fraction of a level, where rays cross empty cells in one step)");
-  return [o] { return run_render(*o); };
+  return [o, output, &app] {
+    // A trace writes no image: an output or layers asked for beside it would be left unwritten.
+    if (!o->pixel.empty() && (output->count() > 0 || app.count("--aov") > 0))
+      return report_usage("--pixel traces one ray and writes no image: drop -o and --aov, or --pixel");
+    return run_render(*o);
+  };
 }
 
 }  // namespace sdfray::cli

@@ -49,13 +49,14 @@ Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e) {
   return d;
 }
 
-std::optional<Diagnostic> camera_diagnostic(const Scene& scene) {
+std::optional<Diagnostic> camera_diagnostic(const Scene& scene, const Camera* loaded) {
   if (scene.dim != 3) return std::nullopt;
   auto why = camera_problem(scene.camera);
   if (!why) return std::nullopt;
   Diagnostic d;
-  d.file = scene.source_name;
-  d.message = *why;
+  const bool by_set = loaded && !camera_problem(*loaded);
+  d.file = by_set ? "--set" : scene.source_name;
+  d.message = *why + (by_set ? " (as the overrides leave it)" : "");
   return d;
 }
 

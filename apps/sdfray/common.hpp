@@ -19,6 +19,8 @@ int report_usage(const std::string& message);
 // most responsible, with its source line when the scene's file can be read again.
 Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e);
 // A 3D scene's camera that gives no view (camera_problem), as a diagnostic (exit 65).
-std::optional<Diagnostic> camera_diagnostic(const Scene& scene);
+// `loaded`: the camera as the scene's file gave it, before `--set` overrides: when it gave a
+// view, the overrides took it away, and the diagnostic names `--set`, not the file.
+std::optional<Diagnostic> camera_diagnostic(const Scene& scene, const Camera* loaded = nullptr);
 
 }  // namespace sdfray::cli
