@@ -45,6 +45,20 @@ const ErrorCase kErrorCases[] = {
      "    1 | scene = sphere(1)?;\n"
      "      |                  ^\n",
      65},
+    // Bytes that are not UTF-8 (a binary file) show as `?` in the excerpt, one column each;
+    // a well-formed character stays as it is.
+    {"bad_char_binary",
+     "scene = sphere(1)\xff\xfe;\n",
+     "bad.sdfr:1:18: error: unexpected character `\\xff`\n"
+     "    1 | scene = sphere(1)??;\n"
+     "      |                  ^\n",
+     65},
+    {"bad_char_utf8",
+     "scene = sphere(1)\xc3\xb1 \xed\xa0\x80;\n",
+     "bad.sdfr:1:18: error: unexpected character `\\xc3`\n"
+     "    1 | scene = sphere(1)\xc3\xb1 ???;\n"
+     "      |                  ^\n",
+     65},
     {"unterminated_string",
      "material m { texture: image(\"wood.png) }\n"
      "scene = sphere(1);\n",

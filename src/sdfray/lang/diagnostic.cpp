@@ -32,9 +32,33 @@ std::string Diagnostic::format() const {
       n = std::max(1, std::min(n, static_cast<int>(shown.size()) - c + 1));
     }
     // Control characters (a NUL would end the message where it is printed) show as `?`, one
-    // column each, so the caret stays under its character.
+    // column each, so the caret stays under its character; so does each byte that is not part
+    // of a well-formed UTF-8 character (a binary file, or a window cut through a character),
+    // so that the message is text a terminal shows as it is.
     for (char& ch : shown)
       if ((static_cast<unsigned char>(ch) < 0x20 && ch != '\t') || ch == '\x7f') ch = '?';
+    for (size_t i = 0; i < shown.size();) {
+      const auto byte = [&](size_t k) { return k < shown.size() ? static_cast<unsigned char>(shown[k]) : 0u; };
+      const unsigned b = byte(i);
+      // The sequence's length by its first byte, and the range of its second (no overlong
+      // forms, surrogates or code points past U+10FFFF).
+      int len = 0;
+      unsigned lo = 0x80, hi = 0xBF;
+      if (b < 0x80) len = 1;
+      else if (b >= 0xC2 && b <= 0xDF) len = 2;
+      else if (b >= 0xE0 && b <= 0xEF) len = 3, lo = b == 0xE0 ? 0xA0 : 0x80, hi = b == 0xED ? 0x9F : 0xBF;
+      else if (b >= 0xF0 && b <= 0xF4) len = 4, lo = b == 0xF0 ? 0x90 : 0x80, hi = b == 0xF4 ? 0x8F : 0xBF;
+      bool ok = len > 0;
+      for (int j = 1; ok && j < len; ++j) {
+        const unsigned next = byte(i + static_cast<size_t>(j));
+        ok = j == 1 ? next >= lo && next <= hi : (next & 0xC0u) == 0x80u;
+      }
+      if (!ok) {
+        shown[i++] = '?';
+        continue;
+      }
+      i += static_cast<size_t>(len);
+    }
     out += fmt::format("{} | {}\n", gutter, shown);
     // Tabs in the line keep their width in the caret line.
     std::string pad;
