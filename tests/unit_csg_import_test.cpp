@@ -441,6 +441,16 @@ TEST(UnitCsgImport, ErrorMessages) {
        "bad.json:1:91: error: root.round_x: must be at most half of sides[1] (0.5), got 0.6\n"
        "    1 | ...\"box\",\"sides\":[1,1,1],\"bevel\":[0,0,0,0],\"round_x\":0.6,\"round_y\":0,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,...\n"
        "      |                                                      ^~~\n"},
+      // A key given twice in one object (the parser would keep the second), at the root and
+      // in a child (the same keys in different objects are no error: every file above).
+      {"duplicate_key", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\n \"radius\":2,\"matrix\":" + I + "}",
+       "bad.json:2:2: error: malformed JSON: the key \"radius\" is given twice in one object (first at 1:50)\n"
+       "    2 |  \"radius\":2,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |  ^~~~~~~~\n"},
+      {"duplicate_child_key", binary("union", 0, sphere(1), "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"matrix\":" + I + ",\"matrix\":" + I + "}"),
+       "bad.json:1:339: error: malformed JSON: the key \"matrix\" is given twice in one object (first at 1:302)\n"
+       "    1 | ...ype\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0],\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}}\n"
+       "      |                                                                  ^~~~~~~~\n"},
       {"color", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":" + I + "}",
        "bad.json:1:69: error: root.color: expected an array of 3 numbers, got the string \"red\"\n"
        "    1 | ...:\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"

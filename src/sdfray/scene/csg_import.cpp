@@ -11,6 +11,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
 
 #include "sdfray/shapes/primitives.hpp"
 #include "sdfray/util/bigstack.hpp"
@@ -171,6 +174,7 @@ class Importer {
       } catch (const json::parse_error& e) {
         parse_failure(e);
       }
+      duplicate_keys();
       Scene scene;
       scene.source_name = src_.name();
       scene.dim = 3;
@@ -217,6 +221,51 @@ class Importer {
     std::string detail = colon == std::string::npos ? what : what.substr(colon + 2);
     if (src_.text().find_first_not_of(" \t\r\n") == std::string::npos) detail = "the file is empty";
     src_.fail(line, col, 1, fmt::format("malformed JSON: {}", detail));
+  }
+
+  // A key given twice in one object is an error (the parser would keep the last, and the
+  // node would silently lose the first): the text, parsed already, is walked again without
+  // recursion, each open object's keys in a set (as written: keys spelt with other escapes
+  // are not compared).
+  void duplicate_keys() const {
+    const std::string& t = src_.text();
+    struct Open {
+      bool object;
+      bool key_next;
+      std::unordered_map<std::string_view, size_t> keys;  // key -> where it was first
+    };
+    std::vector<Open> open;
+    for (size_t i = 0; i < t.size();) {
+      const char c = t[i];
+      if (c == '{' || c == '[') {
+        open.push_back(Open{c == '{', c == '{', {}});
+        ++i;
+      } else if (c == '}' || c == ']') {
+        if (!open.empty()) open.pop_back();
+        ++i;
+      } else if (c == ',') {
+        if (!open.empty() && open.back().object) open.back().key_next = true;
+        ++i;
+      } else if (c == '"') {
+        const size_t begin = i;
+        JsonCursor cur{t, i};
+        if (!cur.string(nullptr)) return;  // (not reached: the text parsed)
+        i = cur.i;
+        if (open.empty() || !open.back().object || !open.back().key_next) continue;
+        open.back().key_next = false;
+        const std::string_view key(t.data() + begin + 1, i - begin - 2);
+        auto [at, fresh] = open.back().keys.emplace(key, begin);
+        if (!fresh) {
+          auto [line, col] = line_col(begin);
+          auto [first_line, first_col] = line_col(at->second);
+          src_.fail(line, col, static_cast<int>(std::min<size_t>(key.size() + 2, 40)),
+                    fmt::format("malformed JSON: the key \"{}\" is given twice in one object (first at {}:{})",
+                                std::string(key), first_line, first_col));
+        }
+      } else {
+        ++i;
+      }
+    }
   }
 
   // `root.leftChild.rightChild`; the middle of a very deep path elided.
