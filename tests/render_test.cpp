@@ -718,6 +718,18 @@ TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
   EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;    // the most taken: some ray runs out
 }
 
+// Input that never ends (a device, or a pipe) is an error once past the limits, not read on
+// until memory runs out: a scene on standard input past 16 MiB, a file past 256 MiB.
+TEST(RenderCli, EndlessInputIsAnError) {
+  auto piped = test::run("head -c 17000000 /dev/zero | tr '\\0' ' ' | " + cli() + " eval - --points /dev/null");
+  EXPECT_EQ(piped.status, 65) << piped.out;
+  EXPECT_NE(piped.out.find("<stdin>: error: the scene on standard input is larger than 16 MiB"), std::string::npos)
+      << piped.out;
+  auto device = test::run("echo 0 0 0 | " + cli() + " eval /dev/zero");
+  EXPECT_EQ(device.status, 65) << device.out;
+  EXPECT_NE(device.out.find("/dev/zero: error: the file is larger than 256 MiB"), std::string::npos) << device.out;
+}
+
 TEST(RenderCli, PixelTracePrintsEveryStep) {
   auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 64 --height 36 --pixel 32,30");
   ASSERT_EQ(r.status, 0) << r.out;

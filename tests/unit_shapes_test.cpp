@@ -46,6 +46,23 @@ void expect_at(const std::string& src, vec3 p, float expected, float tol = 2e-5f
 
 // ---- primitives ------------------------------------------------------------------------------
 
+// A tree far deeper than a stack has frames (a CSG-JSON chain of unions of any depth) is freed
+// without recursion: a chain of 1,000,000 unions goes, and its deepest leaf, held here too, is
+// then held by nothing else.
+TEST(UnitShapes, DeepTreesAreFreedWithoutRecursion) {
+  const ShapePtr leaf = std::make_shared<Shape>();
+  ShapePtr tree = leaf;
+  for (int i = 0; i < 1000000; ++i) {
+    auto u = std::make_shared<Shape>();
+    u->kind = NodeKind::Union;
+    u->children = {tree, std::make_shared<Shape>()};
+    tree = std::move(u);
+  }
+  EXPECT_EQ(leaf.use_count(), 2);
+  tree.reset();
+  EXPECT_EQ(leaf.use_count(), 1);
+}
+
 TEST(UnitShapes, Circle) {
   const std::string s = "circle(1)";
   EXPECT_EQ(shape_of(s)->dim, 2);

@@ -20,9 +20,17 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 
 LoadResult load_any(const std::string& path, const LoadOptions& opts) {
   if (path == "-") {
-    std::stringstream ss;
-    ss << std::cin.rdbuf();
-    return load_scene_text("<stdin>", ss.str(), opts);
+    // (The scene file's limit: input that never ends is an error, not read on.)
+    std::string text;
+    if (!read_bounded(std::cin, kMaxSceneBytes, &text)) {
+      LoadResult r;
+      Diagnostic d;
+      d.file = "<stdin>";
+      d.message = fmt::format("the scene on standard input is larger than {} MiB", kMaxSceneBytes >> 20);
+      r.error = d;
+      return r;
+    }
+    return load_scene_text("<stdin>", text, opts);
   }
   if (ends_with(path, ".vm")) return load_vm_file(path);
   if (ends_with(path, ".json")) return load_csg_json_file(path);

@@ -146,10 +146,25 @@ std::optional<Diagnostic> read_source_file(const std::string& path, std::string*
     d.exit_code = kExitNoInput;
     return d;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  *text = ss.str();
+  if (!read_bounded(in, kMaxInputBytes, text)) {
+    Diagnostic d;
+    d.file = path;
+    d.message = fmt::format("the file is larger than {} MiB", kMaxInputBytes >> 20);
+    return d;
+  }
   return std::nullopt;
+}
+
+bool read_bounded(std::istream& in, size_t limit, std::string* text) {
+  text->clear();
+  constexpr size_t kChunk = size_t(1) << 20;
+  while (in && text->size() <= limit) {
+    const size_t at = text->size();
+    text->resize(at + kChunk);
+    in.read(text->data() + at, static_cast<std::streamsize>(kChunk));
+    text->resize(at + static_cast<size_t>(in.gcount()));
+  }
+  return text->size() <= limit;
 }
 
 }  // namespace sdfray

@@ -7,6 +7,7 @@
 // (lang/evaluate.hpp) catch it and return it as a value.
 #pragma once
 
+#include <iosfwd>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -60,6 +61,12 @@ class SourceFile {
 // Reads a whole file into `text`; a file that cannot be opened gives the diagnostic of every
 // loader ("cannot open the file (missing or unreadable)", exit code 66).
 std::optional<Diagnostic> read_source_file(const std::string& path, std::string* text);
+// The longest input read_source_file reads (a CSG-JSON tree of 200,000 levels is 45 MB): past
+// it, a file (or a device that never ends, such as /dev/zero) is an error, not read on.
+constexpr size_t kMaxInputBytes = size_t(256) << 20;
+// Reads `in` to its end into *text; false, with *text holding what was read, when it holds
+// more than `limit` bytes (it stops reading just past the limit).
+bool read_bounded(std::istream& in, size_t limit, std::string* text);
 
 int edit_distance(std::string_view a, std::string_view b);
 // "; did you mean `x`?" when one candidate is close to `name`, else "".

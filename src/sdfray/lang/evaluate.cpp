@@ -894,11 +894,11 @@ LoadResult load_scene_file(const std::string& path, const LoadOptions& opts) {
     r.error = *err;
     return r;
   }
-  if (text.size() > (size_t(16) << 20)) {
+  if (text.size() > kMaxSceneBytes) {
     LoadResult r;
     Diagnostic d;
     d.file = path;
-    d.message = "the scene file is larger than 16 MiB";
+    d.message = fmt::format("the scene file is larger than {} MiB", kMaxSceneBytes >> 20);
     r.error = d;
     return r;
   }

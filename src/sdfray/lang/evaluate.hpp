@@ -28,6 +28,8 @@ constexpr size_t kMaxExprNodes = 2'000'000;
 constexpr int kMaxImageSide = 16384;
 constexpr long long kMaxImagePixels = 1LL << 27;
 
+// The largest scene (`.sdfr`) file or standard input load_scene_file and `-` read.
+constexpr size_t kMaxSceneBytes = size_t(16) << 20;
 LoadResult load_scene_file(const std::string& path, const LoadOptions& opts = {});
 LoadResult load_scene_text(const std::string& name, const std::string& text,
                            const LoadOptions& opts = {});

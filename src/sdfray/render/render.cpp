@@ -131,7 +131,8 @@ namespace {
 class PacketField {
  public:
   // `kernel`: the whole tape's compiled code, or null.
-  PacketField(const Tape& tape, const SpatialField* spatial, const JitKernel* kernel) : full_(tape), spatial_(spatial) {
+  PacketField(const Tape& tape, const SpatialField* spatial, const JitKernel* kernel)
+      : full_(tape), whole_(&tape), spatial_(spatial) {
     full_.use_kernel(kernel);
   }
   void use_kernel(const JitKernel* kernel) { full_.use_kernel(kernel); }
@@ -149,6 +150,7 @@ class PacketField {
   // (and out room for them): without an index, the whole tape reads them in place.
   void eval_padded(const float* x, const float* y, const float* z, int n, float* out) {
     if (spatial_ || n <= 0) return run(x, y, z, n, out, nullptr);
+    count_whole(n);
     full_.eval_blocks(x, y, z, (n + 15) / 16, out);
   }
   // The same with each lane's tape id already looked up (SpatialField::probe).
@@ -185,6 +187,7 @@ class PacketField {
   void run(const float* x, const float* y, const float* z, int n, float* out, MaterialSample* m) {
     if (n <= 0) return;
     if (!spatial_) {
+      count_whole(n);
       if (m) full_.eval_material(x, y, z, n, out, m);
       else full_.eval(x, y, z, n, out);
       return;
@@ -192,6 +195,12 @@ class PacketField {
     uint32_t ids[L];
     for (int i = 0; i < n; ++i) ids[i] = spatial_->tape_at(x[i], y[i], z[i]);
     grouped(x, y, z, ids, n, out, m);
+  }
+  // Counted as one() counts a group (without an index, every call is one of the whole tape).
+  void count_whole(int n) {
+    ++groups;
+    lanes += static_cast<uint64_t>(n);
+    tape_instructions += whole_->code.size();
   }
   // Lanes grouped by tape, the groups in order of first appearance, each group's lanes in
   // order: a small open-addressed table numbers the distinct ids, and a counting sort
@@ -369,6 +378,7 @@ class PacketField {
   static constexpr int kTable = 2 * L;  // at least twice the lanes: probes stay short
   static_assert(L < 65535);              // group numbers fit 16 bits
   BatchEvaluator full_;
+  const Tape* whole_;
   const SpatialField* spatial_;
   const Bounds* cull_ = nullptr;
   const FreeBoxes* free_ = nullptr;

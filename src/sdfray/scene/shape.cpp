@@ -7,6 +7,21 @@
 
 namespace sdfray {
 
+Shape::~Shape() {
+  std::vector<ShapePtr> pending = std::move(children);
+  while (!pending.empty()) {
+    ShapePtr s = std::move(pending.back());
+    pending.pop_back();
+    // (Held by nothing else: its children are taken before it goes, so it goes childless. It
+    // was made as a Shape, not a const one: only the pointers to it are const.)
+    if (s && s.use_count() == 1) {
+      auto& kids = const_cast<Shape&>(*s).children;
+      for (ShapePtr& k : kids) pending.push_back(std::move(k));
+      kids.clear();
+    }
+  }
+}
+
 std::string_view node_kind_name(NodeKind kind) {
   switch (kind) {
     case NodeKind::Primitive: return "primitive";

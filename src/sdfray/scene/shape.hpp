@@ -75,6 +75,15 @@ struct Shape;
 using ShapePtr = std::shared_ptr<const Shape>;
 
 struct Shape {
+  Shape() = default;
+  Shape(const Shape&) = default;
+  Shape(Shape&&) = default;
+  Shape& operator=(const Shape&) = default;
+  Shape& operator=(Shape&&) = default;
+  // Frees the subtrees it alone holds one node at a time, not one stack frame per level: a
+  // CSG-JSON chain of 200,000 unions overflowed the stack as it was freed.
+  ~Shape();
+
   NodeKind kind = NodeKind::Primitive;
   int dim = 3;
   const PrimitiveDef* prim = nullptr;
