@@ -49,7 +49,7 @@ int run_dump(const DumpOptions& o) {
   } else {
     try {
       Tape tape = compile(scene);
-      out = fmt::format("# {} instructions, {}D\n", tape.size(), tape.dim);
+      out = fmt::format("# {} instruction{}, {}D\n", tape.size(), tape.size() == 1 ? "" : "s", tape.dim);
       out += tape.to_text();
     } catch (const TapeTooLarge& e) {
       Diagnostic d;

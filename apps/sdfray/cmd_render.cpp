@@ -404,7 +404,7 @@ std::function<int()> add_render(CLI::App& app) {
   app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");
   app.add_flag("--json", o->json, "Print the statistics as JSON");
   app.add_flag("--quiet", o->quiet, "No progress bar");
-  app.add_flag("--prune", o->prune, "Use the spatial index of pruned tapes for any field (the default: 2D fields of 256 instructions or more, 3D of 128 or more)");
+  app.add_flag("--prune", o->prune, "Prune wherever it can serve: 2D sign pictures per screen tile at any size; the spatial index, as by default, for 3D fields of 128 instructions or more and other 2D pictures of 256 or more");
   app.add_flag("--jit", o->jit, "Compile the tape to machine code even for a small render (the default: large ones)");
   app.add_flag("--no-jit", o->no_jit, "Interpret the tape instead of compiling it to machine code (same image)");
   app.add_flag("--no-free-space", o->no_free_space,

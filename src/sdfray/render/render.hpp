@@ -124,8 +124,9 @@ struct RenderOptions {
   // Evaluate with the tapes of a spatial index (eval/spatial.hpp), or per screen tile for
   // sign pictures (render/sign_picture.hpp): fewer instructions per evaluation; the same
   // bytes in 2D, within a fraction of a level in 3D (empty cells are crossed in one step).
-  // Auto: 2D fields of at least 256 instructions, 3D fields of at least 128. On: any
-  // field. Off: the whole tape everywhere (`--no-prune`).
+  // Auto: 2D fields of at least 256 instructions, 3D fields of at least 128. On: also 2D
+  // sign pictures of any size (per screen tile; the index needs the same sizes as Auto).
+  // Off: the whole tape everywhere (`--no-prune`).
   enum class Prune : uint8_t { Auto, On, Off };
   Prune prune = Prune::Auto;
   // Compile the whole tape to machine code (eval/jit.hpp) where the build has LLVM: the same
