@@ -451,6 +451,11 @@ TEST(UnitCsgImport, ErrorMessages) {
        "bad.json:1:339: error: malformed JSON: the key \"matrix\" is given twice in one object (first at 1:302)\n"
        "    1 | ...ype\":\"sphere\",\"radius\":1,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0],\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}}\n"
        "      |                                                                  ^~~~~~~~\n"},
+      // A number past a double's range (the parser's own message had no place).
+      {"number_overflow", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\n  \"radius\":1e400,\"matrix\":" + I + "}",
+       "bad.json:2:12: error: malformed JSON: the number 1e400 is too large\n"
+       "    2 |   \"radius\":1e400,\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"
+       "      |            ^~~~~\n"},
       {"color", "{\"nodeType\":\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":" + I + "}",
        "bad.json:1:69: error: root.color: expected an array of 3 numbers, got the string \"red\"\n"
        "    1 | ...:\"primitive\",\"primitiveType\":\"sphere\",\"radius\":1,\"color\":\"red\",\"matrix\":[1,0,0,0, 0,1,0,0, 0,0,1,0]}\n"

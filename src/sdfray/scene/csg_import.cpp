@@ -173,6 +173,8 @@ class Importer {
         doc = json::parse(src_.text());
       } catch (const json::parse_error& e) {
         parse_failure(e);
+      } catch (const json::out_of_range& e) {
+        number_overflow(e);
       }
       duplicate_keys();
       Scene scene;
@@ -266,6 +268,25 @@ class Importer {
         ++i;
       }
     }
+  }
+
+  // A number too large for a double (nlohmann: "number overflow parsing '1e400'"): at its
+  // first place in the text, where it can be found there.
+  [[noreturn]] void number_overflow(const json::out_of_range& e) const {
+    const std::string what = e.what();
+    const size_t open = what.find('\''), close = what.rfind('\'');
+    const std::string token = open != std::string::npos && close > open ? what.substr(open + 1, close - open - 1) : "";
+    const size_t at = token.empty() ? std::string::npos : src_.text().find(token);
+    const std::string message = token.empty() ? "malformed JSON: a number is too large"
+                                              : fmt::format("malformed JSON: the number {} is too large", token);
+    if (at != std::string::npos) {
+      auto [line, col] = line_col(at);
+      src_.fail(line, col, static_cast<int>(std::min<size_t>(token.size(), 40)), message);
+    }
+    Diagnostic d;
+    d.file = src_.name();
+    d.message = message;
+    throw LangError(std::move(d));
   }
 
   // `root.leftChild.rightChild`; the middle of a very deep path elided.
