@@ -936,8 +936,11 @@ TEST(LangErrorCli, PointsAreDecimalAndFinite) {
   CliResult ok = run_cli(dir, "eval -e 'sphere(1)'", "1 0 0\n2,0,0\n.5, -0., +3e-1\n1e-50 0 0\n");
   EXPECT_EQ(ok.status, 0) << ok.err;
   EXPECT_EQ(ok.out, "0 -\n1 -\n-0.416904807 -\n-1 -\n");
-  for (const char* bad : {"1e40 0 0", "0x10 0 0", "1,,2,3", "1 2 3,", ",1 2 3", "inf 0 0", "nan 0 0", "1 2 3 4", "1e 0 0"}) {
-    CliResult r = run_cli(dir, "eval -e 'sphere(1)'", std::string(bad) + "\n");
+  // (And a NUL, which would have ended the line's text: what follows it passed unread.)
+  const std::vector<std::string> bads = {"1e40 0 0", "0x10 0 0", "1,,2,3", "1 2 3,", ",1 2 3", "inf 0 0", "nan 0 0",
+                                         "1 2 3 4", "1e 0 0", std::string("1 2 3\0junk", 10), std::string("\0abc", 4)};
+  for (const std::string& bad : bads) {
+    CliResult r = run_cli(dir, "eval -e 'sphere(1)'", bad + "\n");
     EXPECT_EQ(r.status, 65) << bad;
     EXPECT_EQ(r.err.substr(0, r.err.find('\n')),
               "<stdin>:1:1: error: expected a point of 3 decimal numbers (x y z), finite in float, separated by spaces "

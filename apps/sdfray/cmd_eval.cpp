@@ -81,7 +81,8 @@ int run_eval(const EvalOptions& o) {
     float v[3] = {0.f, 0.f, 0.f};
     int n = 0;
     const char* s = line.c_str();
-    bool bad = false, comma = false;
+    // (A NUL would end the line's text where it is: what follows it would pass unread.)
+    bool bad = line.find('\0') != std::string::npos, comma = false;
     auto decimal = [](const char* a, const char* b) {
       if (a < b && (*a == '+' || *a == '-')) ++a;
       int digits = 0;
@@ -100,7 +101,7 @@ int run_eval(const EvalOptions& o) {
       }
       return a == b;
     };
-    while (*s) {
+    while (*s && !bad) {
       while (*s == ' ') ++s;
       if (!*s) break;
       if (*s == ',') {
