@@ -718,6 +718,24 @@ TEST(RenderCli, SetOverridesCameraAndRenderSettings) {
   EXPECT_NE(r.out.find("\"max_steps\": 4"), std::string::npos) << r.out;    // the most taken: some ray runs out
 }
 
+// `--time` is the scene's `t`, a float: NaN, an infinity or a number past a float's range is a
+// usage error (exit 64) for render and eval alike, not a field of NaN.
+TEST(RenderCli, TimeMustBeAFiniteFloat) {
+  for (const char* t : {"nan", "inf", "-inf", "1e39", "2x"}) {
+    auto r = test::run(cli() + " render " SDFRAY_SOURCE_DIR "/examples/thesis.sdfr --width 16 --height 9 --quiet --time " +
+                       std::string(t) + " -o /dev/null.png");
+    EXPECT_EQ(r.status, 64) << t << ": " << r.out;
+    EXPECT_NE(r.out.find("sdfray: error: --time: expected a finite number, got `" + std::string(t) + "`"),
+              std::string::npos)
+        << r.out;
+    auto e = test::run("echo 1 0 0 | " + cli() + " eval -e 'sphere(1)' --time " + std::string(t));
+    EXPECT_EQ(e.status, 64) << t << ": " << e.out;
+  }
+  auto ok = test::run("echo 1 0 0 | " + cli() + " eval -e 'field(p => length(p) - t)' --time 0.25");
+  EXPECT_EQ(ok.status, 0) << ok.out;
+  EXPECT_NE(ok.out.find("0.75"), std::string::npos) << ok.out;
+}
+
 // Input that never ends (a device, or a pipe) is an error once past the limits, not read on
 // until memory runs out: a scene on standard input past 16 MiB, a file past 256 MiB.
 TEST(RenderCli, EndlessInputIsAnError) {

@@ -166,7 +166,8 @@ std::function<int()> add_eval(CLI::App& app) {
   app.add_option("-e,--expr", o->expr, "A shape expression to evaluate instead of a file");
   app.add_option("--points", o->points, "Read points from this file instead of stdin");
   app.add_flag("--gradient", o->gradient, "Append the gradient (automatic differentiation)");
-  app.add_option("--time", o->time, "The value of `t` in the scene (seconds)");
+  app.add_option("--time", o->time, "The value of `t` in the scene (seconds)")
+      ->check(CLI::Validator(finite_float_check, "NUMBER"));
   return [o] { return run_eval(*o); };
 }
 

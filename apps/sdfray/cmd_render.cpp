@@ -398,7 +398,7 @@ std::function<int()> add_render(CLI::App& app) {
                  "Render N times in one process (for timing: the compiled tape is reused, and every frame must "
                  "give the same bytes); --json and --stats report the median frame after the first")
       ->check(CLI::Range(1, 1000));
-  app.add_option("--time", o->time, "The value of `t` (seconds)");
+  app.add_option("--time", o->time, "The value of `t` (seconds)")->check(CLI::Validator(finite_float_check, "NUMBER"));
   app.add_option("--set", o->sets, "Override a render/camera/view setting: key=value (repeatable)");
   app.add_option("--pixel", o->pixel, "Trace one pixel X,Y and print every step");
   app.add_flag("--stats", o->stats, "Print time, rays, steps per ray and termination reasons");

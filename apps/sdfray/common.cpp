@@ -2,7 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -66,6 +69,15 @@ std::optional<Diagnostic> camera_diagnostic(const Scene& scene, const Camera* lo
   d.file = by_set ? "--set" : scene.source_name;
   d.message = *why + (by_set ? " (as the overrides leave it)" : "");
   return d;
+}
+
+std::string finite_float_check(std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) ||
+      std::fabs(v) > static_cast<double>(std::numeric_limits<float>::max()))
+    return fmt::format("expected a finite number, got `{}`", text);
+  return std::string();
 }
 
 int report_usage(const std::string& message) {

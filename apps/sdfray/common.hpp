@@ -15,6 +15,9 @@ LoadResult load_any(const std::string& path, const LoadOptions& opts);
 // Prints the diagnostic to stderr and returns its exit code.
 int report(const Diagnostic& d);
 int report_usage(const std::string& message);
+// For options that take a number a scene uses as a float (`--time`): "" when `text` is one
+// (decimal, finite, within a float's range), else the complaint (a CLI11 check's contract).
+std::string finite_float_check(std::string& text);
 // The diagnostic of a field too steep for relaxation "auto" (prepare_marching), at the node
 // most responsible, with its source line when the scene's file can be read again.
 Diagnostic steep_field(const Scene& scene, const FieldTooSteep& e);
